@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.18)
+project(nbvgrasp VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: a Debug build of the ray casting kernels is ~100x slower.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(NBVGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(NBVGRASP_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
+option(NBVGRASP_WITH_OPEN3D "Compare TSDF integration against Open3D in the benchmarks" OFF)
+option(NBVGRASP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(NBVGRASP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
+find_package(CGAL REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
+find_package(Simbody REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+
+# yaml-cpp 0.7 on Debian exports the plain target name.
+if(TARGET yaml-cpp::yaml-cpp)
+  set(NBVGRASP_YAML_TARGET yaml-cpp::yaml-cpp)
+else()
+  set(NBVGRASP_YAML_TARGET yaml-cpp)
+endif()
+
+# Warnings for project code only; third-party headers come in as SYSTEM includes.
+function(nbvgrasp_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+endfunction()
+
+# nbvgrasp_add_module(<name> SOURCES ... DEPS ... PRIVATE_DEPS ...) -> library nbvgrasp_<name>.
+function(nbvgrasp_add_module name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(nbvgrasp_${name} STATIC ${ARG_SOURCES})
+  target_include_directories(nbvgrasp_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(nbvgrasp_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  nbvgrasp_warnings(nbvgrasp_${name})
+endfunction()
+
+add_subdirectory(src)
+add_subdirectory(backends)
+add_subdirectory(cli)
+
+if(NBVGRASP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(NBVGRASP_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

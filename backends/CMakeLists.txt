@@ -1,0 +1,1 @@
+# Physics engines behind sim::PhysicsBackend, one folder each (added by the physics issues).

@@ -1,0 +1,16 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace nbvgrasp::cli {
+
+/// Options every subcommand shares.
+struct GlobalOptions {
+  bool json = false;   ///< quiet, machine-readable output
+  std::string data_dir;
+};
+
+// One function per subcommand, each in its own file; main() calls them in order.
+void register_objects_command(CLI::App& app, const GlobalOptions& global);
+
+}  // namespace nbvgrasp::cli

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The README's test command (and what CI runs): install, build, run the whole GoogleTest suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+bash scripts/build.sh
+jobs="$(nproc 2>/dev/null || echo 2)"
+ctest --test-dir build --output-on-failure -j"${jobs}" --timeout 900

@@ -1,0 +1,3 @@
+# One library per module; the order follows the allowed dependencies of DESIGN.md section 1.
+add_subdirectory(core)
+add_subdirectory(eval)

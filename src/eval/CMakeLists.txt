@@ -1,0 +1,6 @@
+# CGAL stays inside these .cpp files (about 15 s of compile per translation unit).
+nbvgrasp_add_module(eval
+  SOURCES
+    mesh_preparation.cpp
+  DEPS nbvgrasp_core
+  PRIVATE_DEPS CGAL::CGAL nlohmann_json::nlohmann_json)
