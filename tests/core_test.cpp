@@ -465,3 +465,25 @@ TEST(ObjectCatalog, MalformedJsonIsAnError) {
 
 }  // namespace
 }  // namespace nbvgrasp
+
+namespace nbvgrasp {
+namespace {
+
+TEST(HemisphereView, InitialViewIsOnTheRobotSideLookingAtTheCentre) {
+  const Eigen::Vector3d c(0.5, 0.0, 0.1);
+  const Pose T = hemisphere_view(c, 0.45, deg_to_rad(180), deg_to_rad(40));
+  EXPECT_NEAR((T.translation() - c).norm(), 0.45, 1e-12);
+  EXPECT_LT(T.translation().x(), c.x());
+  EXPECT_NEAR(T.translation().z() - c.z(), 0.45 * std::sin(deg_to_rad(40)), 1e-12);
+  EXPECT_LT((T.linear().col(2) - (c - T.translation()).normalized()).norm(), 1e-12);
+}
+
+TEST(HemisphereView, TopViewLooksStraightDown) {
+  const Pose T = hemisphere_view(Eigen::Vector3d(0.5, 0, 0.1), 0.45, deg_to_rad(180), deg_to_rad(90));
+  EXPECT_TRUE(is_valid_pose(T));
+  EXPECT_NEAR(T.linear().col(2).z(), -1.0, 1e-9);
+  EXPECT_NEAR(T.translation().z(), 0.55, 1e-9);
+}
+
+}  // namespace
+}  // namespace nbvgrasp

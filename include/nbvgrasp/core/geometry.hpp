@@ -45,3 +45,13 @@ inline double deg_to_rad(double deg) { return deg * M_PI / 180.0; }
 inline double rad_to_deg(double rad) { return rad * 180.0 / M_PI; }
 
 }  // namespace nbvgrasp
+
+namespace nbvgrasp {
+
+/// Camera pose on a sphere of `radius` around `center`, looking at the centre. Azimuth is measured in
+/// the world xy-plane from +x (180 deg = the robot side, -x from the centre), elevation from the
+/// xy-plane (90 deg = straight above). The image is upright (image up toward world +z) except at the
+/// pole, where image up points toward +x (away from the robot base).
+Pose hemisphere_view(const Eigen::Vector3d& center, double radius, double azimuth_rad, double elevation_rad);
+
+}  // namespace nbvgrasp
