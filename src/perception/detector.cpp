@@ -1,0 +1,268 @@
+#include "nbvgrasp/perception/detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/rng.hpp"
+
+namespace nbvgrasp::perception {
+
+namespace {
+
+std::mutex& registry_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+std::map<std::string, DetectorFactory>& registry() {
+  static std::map<std::string, DetectorFactory> r;
+  return r;
+}
+
+// Instance image checks shared by the simulation detectors.
+std::vector<std::size_t> checked_counts(const Observation& obs, const std::string& who) {
+  if (obs.instance.empty())
+    throw InputError(who +
+                     " detector: the observation has no instance image (it needs simulation ground "
+                     "truth; use the `files` detector on recorded data)");
+  if (!obs.depth.empty() &&
+      (obs.instance.width != obs.depth.width || obs.instance.height != obs.depth.height))
+    throw InputError(who + " detector: instance image is " + std::to_string(obs.instance.width) +
+                     "x" + std::to_string(obs.instance.height) + " but the depth image is " +
+                     std::to_string(obs.depth.width) + "x" + std::to_string(obs.depth.height));
+  std::vector<std::size_t> counts = instance_pixel_counts(obs.instance);
+  for (std::size_t label = kFirstObjectLabel; label < counts.size(); ++label)
+    if (counts[label] > 0 && label >= obs.instance_classes.size())
+      throw InputError(who + " detector: instance label " + std::to_string(label) +
+                       " has no entry in instance_classes (size " +
+                       std::to_string(obs.instance_classes.size()) + ")");
+  return counts;
+}
+
+/// Ground truth: every visible object of the prompted class, confidence 1.
+class OracleDetector : public Detector {
+ public:
+  std::vector<Detection> detect(const Observation& obs, const std::string& prompt) override {
+    const std::vector<std::size_t> counts = checked_counts(obs, "oracle");
+    std::vector<Detection> out;
+    for (std::size_t label = kFirstObjectLabel; label < counts.size(); ++label) {
+      if (counts[label] == 0 || obs.instance_classes[label] != prompt) continue;
+      out.push_back({prompt, 1.0, instance_mask(obs.instance, static_cast<std::uint16_t>(label))});
+    }
+    return out;
+  }
+  std::string name() const override { return "oracle"; }
+};
+
+void require(bool ok, const std::string& key, double value, const std::string& expected) {
+  if (!ok)
+    throw ConfigError("detector." + key + " = " + std::to_string(value) + ": expected " + expected);
+}
+
+/// Oracle masks with a seeded confidence/miss/false-positive model (docs/PERCEPTION.md).
+class NoisyDetector : public Detector {
+ public:
+  NoisyDetector(const DetectorConfig& c, std::uint64_t seed)
+      : c_(c), rng_(make_rng(seed, "detector")) {
+    require(c.min_visible_pixels >= 0, "min_visible_pixels", c.min_visible_pixels, ">= 0");
+    require(std::isfinite(c.full_confidence_pixels) && c.full_confidence_pixels > 0,
+            "full_confidence_pixels", c.full_confidence_pixels, "> 0");
+    require(std::isfinite(c.confidence_noise) && c.confidence_noise >= 0, "confidence_noise",
+            c.confidence_noise, ">= 0");
+    require(c.false_positive_rate >= 0 && c.false_positive_rate <= 1, "false_positive_rate",
+            c.false_positive_rate, "a probability in [0, 1]");
+    require(std::isfinite(c.false_positive_confidence), "false_positive_confidence",
+            c.false_positive_confidence, "a finite number");
+    require(std::isfinite(c.false_positive_spread) && c.false_positive_spread >= 0,
+            "false_positive_spread", c.false_positive_spread, ">= 0");
+  }
+
+  std::vector<Detection> detect(const Observation& obs, const std::string& prompt) override {
+    const std::vector<std::size_t> counts = checked_counts(obs, "noisy");
+    std::vector<Detection> out;
+    for (std::size_t label = kFirstObjectLabel; label < counts.size(); ++label) {
+      const std::size_t visible = counts[label];
+      if (visible == 0 || visible < static_cast<std::size_t>(c_.min_visible_pixels)) continue;
+      double confidence;
+      if (obs.instance_classes[label] == prompt) {
+        const double fraction =
+            std::min(1.0, static_cast<double>(visible) / c_.full_confidence_pixels);
+        confidence = std::sqrt(fraction) + normal(rng_, 0.0, c_.confidence_noise);
+      } else {
+        if (!(uniform(rng_) < c_.false_positive_rate)) continue;
+        confidence = normal(rng_, c_.false_positive_confidence, c_.false_positive_spread);
+      }
+      out.push_back({prompt, std::clamp(confidence, 0.0, 1.0),
+                     instance_mask(obs.instance, static_cast<std::uint16_t>(label))});
+    }
+    return out;
+  }
+  std::string name() const override { return "noisy"; }
+
+ private:
+  DetectorConfig c_;
+  Rng rng_;
+};
+
+/// Detections written by an external detector next to each recorded frame.
+class FilesDetector : public Detector {
+ public:
+  std::vector<Detection> detect(const Observation& obs, const std::string& prompt) override {
+    if (obs.frame_path.empty())
+      throw InputError(
+          "files detector: the observation has no frame_path (it reads "
+          "<frame_path>.detections.json of recorded frames)");
+    const std::string path = obs.frame_path + ".detections.json";
+    std::vector<Detection> all = read_detections_file(path, obs.depth.width, obs.depth.height);
+    std::vector<Detection> out;
+    for (Detection& d : all)
+      if (d.class_name == prompt) out.push_back(std::move(d));
+    return out;
+  }
+  std::string name() const override { return "files"; }
+};
+
+Mask read_mask_png(const std::string& file, const std::string& where, int width, int height) {
+  const cv::Mat img = cv::imread(file, cv::IMREAD_UNCHANGED);
+  if (img.empty()) throw InputError(where + ": cannot read mask image '" + file + "'");
+  if (img.depth() != CV_8U && img.depth() != CV_16U)
+    throw InputError(where + ": mask image '" + file + "' must be 8- or 16-bit");
+  if (img.channels() != 1 && img.channels() != 3 && img.channels() != 4)
+    throw InputError(where + ": mask image '" + file + "' has " + std::to_string(img.channels()) +
+                     " channels, expected 1 (grey) or 3/4 (colour)");
+  if (width > 0 && height > 0 && (img.cols != width || img.rows != height))
+    throw InputError(where + ": mask image '" + file + "' is " + std::to_string(img.cols) + "x" +
+                     std::to_string(img.rows) + ", expected " + std::to_string(width) + "x" +
+                     std::to_string(height) + " (the depth image size)");
+  std::vector<cv::Mat> channels;
+  cv::split(img, channels);
+  cv::Mat inside = channels[0] != 0;
+  for (int c = 1; c < std::min(3, img.channels()); ++c)
+    inside |= channels[c] != 0;  // alpha ignored
+  Mask mask(img.cols, img.rows, 0);
+  for (int v = 0; v < img.rows; ++v) {
+    const std::uint8_t* row = inside.ptr<std::uint8_t>(v);
+    for (int u = 0; u < img.cols; ++u) mask.at(u, v) = row[u] ? 1 : 0;
+  }
+  return mask;
+}
+
+}  // namespace
+
+std::vector<std::size_t> instance_pixel_counts(const InstanceImage& instance) {
+  std::vector<std::size_t> counts;
+  for (std::uint16_t l : instance.data) {
+    if (l >= counts.size()) counts.resize(static_cast<std::size_t>(l) + 1, 0);
+    ++counts[l];
+  }
+  return counts;
+}
+
+Mask instance_mask(const InstanceImage& instance, std::uint16_t label) {
+  Mask m(instance.width, instance.height, 0);
+  for (std::size_t i = 0; i < instance.data.size(); ++i)
+    m.data[i] = instance.data[i] == label ? 1 : 0;
+  return m;
+}
+
+std::vector<Detection> read_detections_file(const std::string& json_path, int width, int height) {
+  std::ifstream in(json_path);
+  if (!in)
+    throw InputError(json_path +
+                     ": cannot open detections file (expected <frame>.detections.json, "
+                     "a JSON array; write [] for a frame without detections)");
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(json_path + ": not valid JSON: " + e.what());
+  }
+  if (!doc.is_array())
+    throw InputError(json_path +
+                     ": expected a JSON array of {\"class\", \"confidence\", \"mask\"} objects");
+  const std::filesystem::path dir = std::filesystem::path(json_path).parent_path();
+  std::vector<Detection> out;
+  for (std::size_t i = 0; i < doc.size(); ++i) {
+    const nlohmann::json& e = doc[i];
+    const std::string where = json_path + ": detection " + std::to_string(i);
+    if (!e.is_object()) throw InputError(where + ": expected an object");
+    for (const auto& item : e.items())
+      if (item.key() != "class" && item.key() != "confidence" && item.key() != "mask")
+        throw InputError(where + ": unknown field '" + item.key() +
+                         "' (expected class, confidence, mask)");
+    if (!e.contains("class") || !e["class"].is_string() || e["class"].get<std::string>().empty())
+      throw InputError(where + ": field 'class' must be a non-empty string");
+    if (!e.contains("confidence") || !e["confidence"].is_number())
+      throw InputError(where + ": field 'confidence' must be a number in [0, 1]");
+    const double confidence = e["confidence"].get<double>();
+    if (!(confidence >= 0.0 && confidence <= 1.0))
+      throw InputError(where + ": field 'confidence' = " + std::to_string(confidence) +
+                       ", expected a number in [0, 1]");
+    if (!e.contains("mask") || !e["mask"].is_string() || e["mask"].get<std::string>().empty())
+      throw InputError(where + ": field 'mask' must be the file name of a PNG mask");
+    std::filesystem::path mask_file = e["mask"].get<std::string>();
+    if (mask_file.is_relative()) mask_file = dir / mask_file;
+    Detection d;
+    d.class_name = e["class"].get<std::string>();
+    d.confidence = confidence;
+    d.mask = read_mask_png(mask_file.string(), where + ": field 'mask'", width, height);
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+void register_detector(const std::string& name, DetectorFactory factory) {
+  std::lock_guard<std::mutex> lock(registry_mutex());
+  registry()[name] = std::move(factory);
+}
+
+void register_builtin_detectors() {
+  register_detector("oracle", [](const DetectorConfig&, std::uint64_t) {
+    return std::make_unique<OracleDetector>();
+  });
+  register_detector("noisy", [](const DetectorConfig& c, std::uint64_t seed) {
+    return std::make_unique<NoisyDetector>(c, seed);
+  });
+  register_detector("files", [](const DetectorConfig&, std::uint64_t) {
+    return std::make_unique<FilesDetector>();
+  });
+}
+
+std::vector<std::string> detector_names() {
+  std::lock_guard<std::mutex> lock(registry_mutex());
+  std::vector<std::string> names;
+  for (const auto& kv : registry()) names.push_back(kv.first);
+  return names;
+}
+
+std::unique_ptr<Detector> make_detector(const std::string& name, const DetectorConfig& config,
+                                        std::uint64_t seed) {
+  DetectorFactory factory;
+  {
+    std::lock_guard<std::mutex> lock(registry_mutex());
+    auto it = registry().find(name);
+    if (it != registry().end()) factory = it->second;
+  }
+  if (!factory) {
+    std::ostringstream known;
+    const std::vector<std::string> names = detector_names();
+    for (std::size_t i = 0; i < names.size(); ++i) known << (i ? ", " : "") << names[i];
+    throw NotFoundError(
+        "unknown detector '" + name + "'; known detectors: " +
+        (names.empty() ? std::string("none (call register_builtin_detectors())") : known.str()));
+  }
+  return factory(config, seed);
+}
+
+}  // namespace nbvgrasp::perception
