@@ -63,7 +63,8 @@ class RgbdRenderer {
   /// unknown id or an invalid pose.
   RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog, const RendererOptions& options = {});
 
-  int num_objects() const { return static_cast<int>(objects_.size()); }
+  /// Scene objects (the table is not counted).
+  int num_objects() const;
   const Pose& object_pose(int i) const;
   /// Moves object i (physics moves objects during trials). Throws InputError on a bad index or pose.
   void set_object_pose(int i, const Pose& T_world_object);
@@ -81,6 +82,8 @@ class RgbdRenderer {
     std::vector<std::array<int, 3>> faces;
     std::vector<Eigen::Vector3f> normals;   ///< unit face normals, object frame
     Eigen::Vector3f color;                  ///< sRGB in [0, 1]
+    Eigen::Vector3d bound_center = Eigen::Vector3d::Zero();  ///< bounding sphere, object frame
+    double bound_radius = 0.0;
     Pose T_world_object = Pose::Identity();
     bool two_sided = false;
   };
