@@ -3,8 +3,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <unordered_map>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
@@ -33,6 +38,112 @@ std::size_t TsdfVolume::observed_count() const {
   return static_cast<std::size_t>(
       std::count_if(weights_.begin(), weights_.end(), [](float w) { return w > 0.0f; }));
 }
+
+namespace {
+
+// Integration of one voxel column (fixed i, j; k = 0..n-1) in three passes, so that the projection
+// and the update run 4 voxels at a time without branches: (1) nearest pixel of every voxel centre,
+// (2) gather of the depth samples, (3) running average. The SSE2 and scalar paths perform the same
+// IEEE operations in the same order (no FMA), so they give identical bits.
+struct ColumnKernel {
+  float fx, fy, cxh, cyh, fw, fh, width, trunc, inv_trunc, max_d;
+  Eigen::Vector3f ez;
+
+  // Voxels that do not project into the image get pixel 0 and depth z = +inf, so sdf = -inf and
+  // pass 3 leaves them alone.
+  void project_scalar(const Eigen::Vector3f& col, int k, int* pix, float* zk) const {
+    const float fk = static_cast<float>(k);
+    const float pz = col.z() + fk * ez.z();
+    const float px = col.x() + fk * ez.x();
+    const float py = col.y() + fk * ez.y();
+    const float inv_z = 1.0f / std::max(pz, kMinZ);
+    const float u = fx * px * inv_z + cxh;
+    const float v = fy * py * inv_z + cyh;
+    const bool inside = pz > kMinZ && u >= 0.0f && v >= 0.0f && u < fw && v < fh;
+    const float uf = static_cast<float>(static_cast<int>(std::min(std::max(u, 0.0f), fw - 1.0f)));
+    const float vf = static_cast<float>(static_cast<int>(std::min(std::max(v, 0.0f), fh - 1.0f)));
+    pix[k] = inside ? static_cast<int>(vf * width + uf) : 0;
+    zk[k] = inside ? pz : std::numeric_limits<float>::infinity();
+  }
+
+  void update_scalar(int k, const float* dk, const float* zk, float* vals, float* wts) const {
+    const float d = dk[k];
+    const float sdf = d - zk[k];
+    // Invalid depth (0, NaN, beyond max_depth) and voxels far behind the surface are not updated.
+    if (!(d > 0.0f && d <= max_d && sdf >= -trunc)) return;
+    const float tsdf = std::min(1.0f, sdf * inv_trunc);
+    const float w = wts[k];
+    const float w1 = w + 1.0f;
+    vals[k] = (vals[k] * w + tsdf) / w1;
+    wts[k] = w1;
+  }
+
+  void run(const Eigen::Vector3f& col, int n, const float* dimg, int* pix, float* zk, float* dk,
+           float* vals, float* wts) const {
+    int k = 0;
+#if defined(__SSE2__)
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 one = _mm_set1_ps(1.0f);
+    const __m128 min_z = _mm_set1_ps(kMinZ);
+    const __m128 inf = _mm_set1_ps(std::numeric_limits<float>::infinity());
+    const __m128 vfx = _mm_set1_ps(fx), vfy = _mm_set1_ps(fy), vcx = _mm_set1_ps(cxh),
+                 vcy = _mm_set1_ps(cyh);
+    const __m128 vfw = _mm_set1_ps(fw), vfh = _mm_set1_ps(fh);
+    const __m128 vfw1 = _mm_set1_ps(fw - 1.0f), vfh1 = _mm_set1_ps(fh - 1.0f),
+                 vwidth = _mm_set1_ps(width);
+    const __m128 c0x = _mm_set1_ps(col.x()), c0y = _mm_set1_ps(col.y()), c0z = _mm_set1_ps(col.z());
+    const __m128 ezx = _mm_set1_ps(ez.x()), ezy = _mm_set1_ps(ez.y()), ezz = _mm_set1_ps(ez.z());
+    const __m128 lane = _mm_set_ps(3.0f, 2.0f, 1.0f, 0.0f);
+    for (; k + 4 <= n; k += 4) {
+      const __m128 fk = _mm_add_ps(_mm_set1_ps(static_cast<float>(k)), lane);
+      const __m128 pz = _mm_add_ps(c0z, _mm_mul_ps(fk, ezz));
+      const __m128 px = _mm_add_ps(c0x, _mm_mul_ps(fk, ezx));
+      const __m128 py = _mm_add_ps(c0y, _mm_mul_ps(fk, ezy));
+      const __m128 inv_z = _mm_div_ps(one, _mm_max_ps(pz, min_z));
+      const __m128 u = _mm_add_ps(_mm_mul_ps(_mm_mul_ps(vfx, px), inv_z), vcx);
+      const __m128 v = _mm_add_ps(_mm_mul_ps(_mm_mul_ps(vfy, py), inv_z), vcy);
+      __m128 inside = _mm_cmpgt_ps(pz, min_z);
+      inside = _mm_and_ps(inside, _mm_cmpge_ps(u, zero));
+      inside = _mm_and_ps(inside, _mm_cmpge_ps(v, zero));
+      inside = _mm_and_ps(inside, _mm_cmplt_ps(u, vfw));
+      inside = _mm_and_ps(inside, _mm_cmplt_ps(v, vfh));
+      const __m128 uf = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_min_ps(_mm_max_ps(u, zero), vfw1)));
+      const __m128 vf = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_min_ps(_mm_max_ps(v, zero), vfh1)));
+      const __m128 idx = _mm_and_ps(inside, _mm_add_ps(_mm_mul_ps(vf, vwidth), uf));  // 0 outside
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(pix + k), _mm_cvttps_epi32(idx));
+      _mm_storeu_ps(zk + k, _mm_or_ps(_mm_and_ps(inside, pz), _mm_andnot_ps(inside, inf)));
+    }
+    for (int q = k; q < n; ++q) project_scalar(col, q, pix, zk);
+    for (int q = 0; q < n; ++q) dk[q] = dimg[pix[q]];
+    const __m128 vmax_d = _mm_set1_ps(max_d), vneg_trunc = _mm_set1_ps(-trunc),
+                 vinv_trunc = _mm_set1_ps(inv_trunc);
+    k = 0;
+    for (; k + 4 <= n; k += 4) {
+      const __m128 d = _mm_loadu_ps(dk + k);
+      const __m128 sdf = _mm_sub_ps(d, _mm_loadu_ps(zk + k));
+      __m128 update = _mm_cmpgt_ps(d, zero);
+      update = _mm_and_ps(update, _mm_cmple_ps(d, vmax_d));
+      update = _mm_and_ps(update, _mm_cmpge_ps(sdf, vneg_trunc));
+      const __m128 tsdf = _mm_min_ps(_mm_mul_ps(sdf, vinv_trunc), one);
+      const __m128 w = _mm_loadu_ps(wts + k);
+      const __m128 old = _mm_loadu_ps(vals + k);
+      const __m128 w1 = _mm_add_ps(w, one);
+      const __m128 avg = _mm_div_ps(_mm_add_ps(_mm_mul_ps(old, w), tsdf), w1);
+      _mm_storeu_ps(vals + k, _mm_or_ps(_mm_and_ps(update, avg), _mm_andnot_ps(update, old)));
+      _mm_storeu_ps(wts + k, _mm_or_ps(_mm_and_ps(update, w1), _mm_andnot_ps(update, w)));
+    }
+    for (int q = k; q < n; ++q) update_scalar(q, dk, zk, vals, wts);
+#else
+    for (int q = 0; q < n; ++q) project_scalar(col, q, pix, zk);
+    for (int q = 0; q < n; ++q) dk[q] = dimg[pix[q]];
+    for (int q = 0; q < n; ++q) update_scalar(q, dk, zk, vals, wts);
+#endif
+  }
+
+  static constexpr float kMinZ = 1e-6f;
+};
+
+}  // namespace
 
 void TsdfVolume::integrate(const DepthImage& depth, const PinholeIntrinsics& K,
                            const Pose& T_world_camera, double max_depth) {
@@ -73,33 +184,26 @@ void TsdfVolume::integrate(const DepthImage& depth, const PinholeIntrinsics& K,
   const float max_d = static_cast<float>(max_depth);
   const float* dimg = depth.data.data();
 
+  ColumnKernel kernel;
+  kernel.fx = fx;
+  kernel.fy = fy;
+  kernel.cxh = cxh;
+  kernel.cyh = cyh;
+  kernel.fw = fw;
+  kernel.fh = fh;
+  kernel.width = static_cast<float>(width);
+  kernel.trunc = trunc;
+  kernel.inv_trunc = inv_trunc;
+  kernel.max_d = max_d;
+  kernel.ez = ez;
+  std::vector<int> pixel(n + 4);
+  std::vector<float> zs(n + 4), ds(n + 4);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       const Eigen::Vector3f col = base + static_cast<float>(i) * ex + static_cast<float>(j) * ey;
       const std::size_t offset = (static_cast<std::size_t>(i) * n + j) * n;
-      float* __restrict vals = values_.data() + offset;
-      float* __restrict wts = weights_.data() + offset;
-      for (int k = 0; k < n; ++k) {
-        const float fk = static_cast<float>(k);
-        const float pz = col.z() + fk * ez.z();
-        if (!(pz > 1e-6f)) continue;
-        const float px = col.x() + fk * ez.x();
-        const float py = col.y() + fk * ez.y();
-        const float inv_z = 1.0f / pz;
-        const float u = fx * px * inv_z + cxh;
-        const float v = fy * py * inv_z + cyh;
-        if (!(u >= 0.0f && v >= 0.0f && u < fw && v < fh)) continue;
-        const float d =
-            dimg[static_cast<std::size_t>(static_cast<int>(v)) * width + static_cast<int>(u)];
-        if (!(d > 0.0f && d <= max_d)) continue;
-        const float sdf = d - pz;
-        if (sdf < -trunc) continue;
-        const float tsdf = std::min(1.0f, sdf * inv_trunc);
-        const float w = wts[k];
-        const float w1 = w + 1.0f;
-        vals[k] = (vals[k] * w + tsdf) / w1;
-        wts[k] = w1;
-      }
+      kernel.run(col, n, dimg, pixel.data(), zs.data(), ds.data(), values_.data() + offset,
+                 weights_.data() + offset);
     }
   }
 }
@@ -151,25 +255,36 @@ std::optional<Eigen::Vector3d> TsdfVolume::gradient(const Eigen::Vector3d& p_wor
   VoxelIndex b;
   Eigen::Vector3d f;
   if (!cell_of(grid_, p_world, &b, &f)) return std::nullopt;
-  double c[2][2][2];
-  for (int dx = 0; dx < 2; ++dx)
-    for (int dy = 0; dy < 2; ++dy)
-      for (int dz = 0; dz < 2; ++dz) {
-        const std::size_t idx = grid_.linear(b + VoxelIndex(dx, dy, dz));
-        if (!(weights_[idx] > 0.0f)) return std::nullopt;
-        c[dx][dy][dz] = values_[idx];
-      }
-  auto wgt = [](int bit, double t) { return bit ? t : 1.0 - t; };
+  for (int c = 0; c < 8; ++c)
+    if (!(weights_[grid_.linear(b + VoxelIndex(c & 1, (c >> 1) & 1, (c >> 2) & 1))] > 0.0f))
+      return std::nullopt;
+  // Central differences at the 8 corners (one-sided inside the cell where the outer neighbour is
+  // unobserved or outside), blended trilinearly: smoother than the derivative of the trilinear
+  // cell.
   Eigen::Vector3d g = Eigen::Vector3d::Zero();
-  for (int dy = 0; dy < 2; ++dy)
-    for (int dz = 0; dz < 2; ++dz)
-      g.x() += (c[1][dy][dz] - c[0][dy][dz]) * wgt(dy, f.y()) * wgt(dz, f.z());
-  for (int dx = 0; dx < 2; ++dx)
-    for (int dz = 0; dz < 2; ++dz)
-      g.y() += (c[dx][1][dz] - c[dx][0][dz]) * wgt(dx, f.x()) * wgt(dz, f.z());
-  for (int dx = 0; dx < 2; ++dx)
-    for (int dy = 0; dy < 2; ++dy)
-      g.z() += (c[dx][dy][1] - c[dx][dy][0]) * wgt(dx, f.x()) * wgt(dy, f.y());
+  for (int c = 0; c < 8; ++c) {
+    const int bits[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
+    const VoxelIndex v = b + VoxelIndex(bits[0], bits[1], bits[2]);
+    const double w = (bits[0] ? f.x() : 1 - f.x()) * (bits[1] ? f.y() : 1 - f.y()) *
+                     (bits[2] ? f.z() : 1 - f.z());
+    if (w == 0.0) continue;
+    const float here = values_[grid_.linear(v)];
+    Eigen::Vector3d gc;
+    for (int a = 0; a < 3; ++a) {
+      // The in-cell neighbour along axis a is observed; the outer one may not be.
+      VoxelIndex inner = v, outer = v;
+      inner[a] += bits[a] ? -1 : 1;
+      outer[a] += bits[a] ? 1 : -1;
+      const double in_diff = (values_[grid_.linear(inner)] - here) * (bits[a] ? -1.0 : 1.0);
+      if (grid_.in_bounds(outer) && weights_[grid_.linear(outer)] > 0.0f) {
+        const double out_diff = (here - values_[grid_.linear(outer)]) * (bits[a] ? -1.0 : 1.0);
+        gc[a] = 0.5 * (in_diff + out_diff);
+      } else {
+        gc[a] = in_diff;
+      }
+    }
+    g += w * gc;
+  }
   return g / grid_.voxel_size();
 }
 

@@ -67,9 +67,9 @@ class TsdfVolume {
   /// Trilinear interpolation of the normalised value between voxel centres; nullopt when any of the
   /// 8 surrounding centres is unobserved or outside the grid.
   std::optional<double> interpolate(const Eigen::Vector3d& p_world) const;
-  /// Gradient (per metre, of the normalised value) of the trilinear interpolant; it points toward
-  /// the free side, so the normalised gradient is the outward surface normal. nullopt as
-  /// interpolate().
+  /// Gradient (per metre, of the normalised value): central differences at the 8 surrounding
+  /// centres (one-sided where a neighbour is unobserved), blended trilinearly. It points toward the
+  /// free side, so the normalised gradient is the outward surface normal. nullopt as interpolate().
   std::optional<Eigen::Vector3d> gradient(const Eigen::Vector3d& p_world) const;
 
   /// VGN network input, C order [x][y][z]: (tsdf + 1) / 2 in [0.01, 0.99] where the voxel is
