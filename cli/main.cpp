@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   app.add_option("--data", global.data_dir, "Data directory (objects, robots, configs)")->capture_default_str();
 
   nbvgrasp::cli::register_objects_command(app, global);
+  nbvgrasp::cli::register_render_command(app, global);
 
   try {
     app.parse(argc, argv);
