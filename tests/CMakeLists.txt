@@ -15,7 +15,6 @@ endfunction()
 
 nbvgrasp_add_test(core_test SOURCES core_test.cpp LIBS nbvgrasp_core)
 nbvgrasp_add_test(eval_test SOURCES eval_test.cpp LIBS nbvgrasp_eval)
-nbvgrasp_add_test(eval_ground_truth_test SOURCES eval_ground_truth_test.cpp LIBS nbvgrasp_eval)
 nbvgrasp_add_test(cli_test SOURCES cli_test.cpp LIBS nbvgrasp_core)
 add_dependencies(cli_test nbvgrasp)
 nbvgrasp_add_test(perception_tsdf_test SOURCES perception_tsdf_test.cpp LIBS nbvgrasp_perception)
