@@ -1,0 +1,8 @@
+# Simbody 3.7 (Debian libsimbody-dev): the only module that includes <Simbody.h>. The CMake package, not
+# simbody.pc (which injects -std=c++11); its headers come in as SYSTEM includes.
+nbvgrasp_add_module(backend_simbody
+  SOURCES
+    simbody_backend.cpp
+  DEPS nbvgrasp_sim nbvgrasp_robot
+  PRIVATE_DEPS ${Simbody_LIBRARIES})
+target_include_directories(nbvgrasp_backend_simbody SYSTEM PRIVATE ${Simbody_INCLUDE_DIR})
