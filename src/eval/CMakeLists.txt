@@ -2,5 +2,7 @@
 nbvgrasp_add_module(eval
   SOURCES
     mesh_preparation.cpp
+    ground_truth.cpp
+    visibility.cpp
   DEPS nbvgrasp_core
   PRIVATE_DEPS CGAL::CGAL nlohmann_json::nlohmann_json)
