@@ -3,7 +3,8 @@ nbvgrasp_add_module(sim
   SOURCES
     depth_noise.cpp
     image_io.cpp
+    physics_backend.cpp
     rgbd_renderer.cpp
     scene.cpp
-  DEPS nbvgrasp_core
+  DEPS nbvgrasp_core nbvgrasp_robot
   PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)

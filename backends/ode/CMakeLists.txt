@@ -1,0 +1,6 @@
+# ODE 0.16 (Debian libode-dev, double precision, OPCODE collider): the only module that includes <ode/ode.h>.
+nbvgrasp_add_module(backend_ode
+  SOURCES
+    ode_backend.cpp
+  DEPS nbvgrasp_sim nbvgrasp_robot
+  PRIVATE_DEPS PkgConfig::ODE)

@@ -1,0 +1,17 @@
+#include "nbvgrasp/backends/register_backends.hpp"
+
+#include <mutex>
+
+#include "nbvgrasp/backends/ode_backend.hpp"
+#include "nbvgrasp/sim/physics_backend.hpp"
+
+namespace nbvgrasp::backends {
+
+void register_builtin_backends() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    sim::register_backend("ode", [](const sim::BackendSetup& s) { return make_ode_backend(s); });
+  });
+}
+
+}  // namespace nbvgrasp::backends

@@ -1,0 +1,123 @@
+#include "nbvgrasp/sim/physics_backend.hpp"
+
+#include <algorithm>
+#include <map>
+#include <mutex>
+
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/object_catalog.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/scene.hpp"
+
+namespace nbvgrasp::sim {
+namespace {
+
+struct Registry {
+  std::mutex mutex;
+  std::map<std::string, BackendFactory> factories;
+};
+
+Registry& registry() {
+  static Registry r;
+  return r;
+}
+
+}  // namespace
+
+const char* to_string(BodyKind kind) {
+  switch (kind) {
+    case BodyKind::kTable:
+      return "table";
+    case BodyKind::kObject:
+      return "object";
+    case BodyKind::kLink:
+      return "link";
+    case BodyKind::kHand:
+      return "hand";
+    case BodyKind::kFinger:
+      return "finger";
+  }
+  return "unknown";
+}
+
+double contact_force(const std::vector<Contact>& contacts, BodyHandle a, BodyHandle b) {
+  const BodyHandle lo = std::min(a, b), hi = std::max(a, b);
+  double f = 0.0;
+  for (const auto& c : contacts)
+    if (c.a == lo && c.b == hi) f += c.normal_force;
+  return f;
+}
+
+bool in_contact(const std::vector<Contact>& contacts, BodyHandle a, BodyHandle b) {
+  const BodyHandle lo = std::min(a, b), hi = std::max(a, b);
+  return std::any_of(contacts.begin(), contacts.end(),
+                     [&](const Contact& c) { return c.a == lo && c.b == hi; });
+}
+
+std::vector<BodyHandle> touching(const std::vector<Contact>& contacts, BodyHandle body) {
+  std::vector<BodyHandle> out;
+  for (const auto& c : contacts) {
+    if (c.a == body)
+      out.push_back(c.b);
+    else if (c.b == body)
+      out.push_back(c.a);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+void register_backend(const std::string& name, BackendFactory factory) {
+  if (name.empty() || !factory) throw InputError("register_backend: empty name or factory");
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.factories[name] = std::move(factory);
+}
+
+std::vector<std::string> backend_names() {
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  std::vector<std::string> names;
+  for (const auto& kv : r.factories) names.push_back(kv.first);
+  return names;
+}
+
+std::unique_ptr<PhysicsBackend> make_backend(const std::string& name, const BackendSetup& setup) {
+  BackendFactory factory;
+  {
+    Registry& r = registry();
+    std::lock_guard<std::mutex> lock(r.mutex);
+    auto it = r.factories.find(name);
+    if (it == r.factories.end()) {
+      std::string known;
+      for (const auto& kv : r.factories) known += (known.empty() ? "" : ", ") + kv.first;
+      throw NotFoundError(
+          "unknown physics backend '" + name + "'; known backends: " +
+          (known.empty() ? "(none registered: call register_builtin_backends())" : known));
+    }
+    factory = it->second;
+  }
+  if (!setup.scene || !setup.catalog)
+    throw InputError("physics backend '" + name + "': the setup needs a scene and a catalog");
+  validate_scene(*setup.scene, *setup.catalog,
+                 setup.scene->name.empty() ? "scene" : setup.scene->name);
+  Config config;
+  config.physics = setup.physics;
+  config.validate();
+  if (setup.robot) {
+    if (!setup.initial_joints.allFinite() ||
+        !setup.robot->within_limits(setup.initial_joints, 1e-9)) {
+      std::string q;
+      for (int i = 0; i < 7; ++i) q += (i ? "," : "") + std::to_string(setup.initial_joints[i]);
+      throw InputError("physics backend '" + name + "': initial joint configuration (" + q +
+                       ") is outside the joint limits");
+    }
+    if (!(setup.initial_gripper_width >= 0.0) ||
+        setup.initial_gripper_width > setup.robot->description().hand.max_width + 1e-9)
+      throw InputError("physics backend '" + name + "': initial gripper width " +
+                       std::to_string(setup.initial_gripper_width) + " outside [0, max_width]");
+  }
+  return factory(setup);
+}
+
+}  // namespace nbvgrasp::sim
