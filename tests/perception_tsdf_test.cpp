@@ -31,8 +31,7 @@ void integrate_views(TsdfVolume* vol, const test::AnalyticScene& scene,
                      const std::vector<Pose>& views) {
   const PinholeIntrinsics K;
   for (const Pose& T : views) {
-    const perception::Observation obs = scene.render(K, T);
-    vol->integrate(obs.depth, K, T);
+    vol->integrate(scene.render(K, T));
   }
 }
 

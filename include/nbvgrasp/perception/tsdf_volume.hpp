@@ -11,6 +11,7 @@
 #include "nbvgrasp/core/image.hpp"
 #include "nbvgrasp/core/triangle_mesh.hpp"
 #include "nbvgrasp/core/voxel_grid.hpp"
+#include "nbvgrasp/perception/observation.hpp"
 
 namespace nbvgrasp {
 struct Config;
@@ -48,6 +49,11 @@ class TsdfVolume {
   /// the pose is invalid.
   void integrate(const DepthImage& depth, const PinholeIntrinsics& K, const Pose& T_world_camera,
                  double max_depth = 2.0);
+
+  /// integrate(obs.depth, obs.intrinsics, obs.T_world_camera, max_depth).
+  void integrate(const Observation& obs, double max_depth = 2.0) {
+    integrate(obs.depth, obs.intrinsics, obs.T_world_camera, max_depth);
+  }
 
   /// Normalised TSDF value; 1 where unobserved and outside the grid.
   float value(const VoxelIndex& v) const {
