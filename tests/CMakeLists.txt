@@ -25,3 +25,4 @@ nbvgrasp_add_test(perception_detector_test SOURCES perception_detector_test.cpp 
 nbvgrasp_add_test(sim_scene_test SOURCES sim_scene_test.cpp LIBS nbvgrasp_sim)
 nbvgrasp_add_test(simbody_contact_test SOURCES simbody_contact_test.cpp LIBS nbvgrasp_backend_simbody nbvgrasp_sim nbvgrasp_robot)
 nbvgrasp_add_test(robot_test SOURCES robot_test.cpp LIBS nbvgrasp_robot)
+nbvgrasp_add_test(sim_renderer_test SOURCES sim_renderer_test.cpp LIBS nbvgrasp_sim Threads::Threads)
