@@ -12,44 +12,61 @@ namespace nbvgrasp::grasp {
 
 std::string to_string(GraspRejection rejection) {
   switch (rejection) {
-    case GraspRejection::kNone: return "accepted";
-    case GraspRejection::kNoContact: return "no-contact";
-    case GraspRejection::kWidth: return "width";
-    case GraspRejection::kFriction: return "friction";
-    case GraspRejection::kGap: return "gap";
-    case GraspRejection::kUnobserved: return "unobserved";
-    case GraspRejection::kCollision: return "collision";
-    case GraspRejection::kTable: return "table";
+    case GraspRejection::kNone:
+      return "accepted";
+    case GraspRejection::kNoContact:
+      return "no-contact";
+    case GraspRejection::kWidth:
+      return "width";
+    case GraspRejection::kFriction:
+      return "friction";
+    case GraspRejection::kGap:
+      return "gap";
+    case GraspRejection::kUnobserved:
+      return "unobserved";
+    case GraspRejection::kCollision:
+      return "collision";
+    case GraspRejection::kTable:
+      return "table";
   }
   return "unknown";
 }
 
 void AntipodalOptions::validate() const {
   auto fail = [](const std::string& field, double value, const std::string& expected) {
-    throw ConfigError("antipodal detector: " + field + " = " + std::to_string(value) + ", expected " + expected);
+    throw ConfigError("antipodal detector: " + field + " = " + std::to_string(value) +
+                      ", expected " + expected);
   };
   auto finite = [](double v) { return std::isfinite(v); };
   if (!(finite(friction_coefficient) && friction_coefficient > 0.0))
     fail("friction_coefficient (grasp.friction_coefficient)", friction_coefficient, "> 0");
-  if (!(hand.max_width > 0.0 && finite(hand.max_width))) fail("hand.max_width", hand.max_width, "> 0");
-  if (!(hand.finger_tip_z > hand.finger_base_z)) fail("hand.finger_tip_z", hand.finger_tip_z, "> finger_base_z");
+  if (!(hand.max_width > 0.0 && finite(hand.max_width)))
+    fail("hand.max_width", hand.max_width, "> 0");
+  if (!(hand.finger_tip_z > hand.finger_base_z))
+    fail("hand.finger_tip_z", hand.finger_tip_z, "> finger_base_z");
   if (surface_block < 1) fail("surface_block", surface_block, ">= 1");
   if (yaw_count < 1) fail("yaw_count", yaw_count, ">= 1");
   if (!approach_against_normal && !approach_top_down)
-    throw ConfigError("antipodal detector: at least one of approach_against_normal, approach_top_down is needed");
+    throw ConfigError(
+        "antipodal detector: at least one of approach_against_normal, approach_top_down is needed");
   for (double d : depths)
-    if (!(finite(d) && d >= 0.0 && d <= hand.finger_depth)) fail("depths[]", d, "in [0, hand.finger_depth]");
+    if (!(finite(d) && d >= 0.0 && d <= hand.finger_depth))
+      fail("depths[]", d, "in [0, hand.finger_depth]");
   if (!(min_width >= 0.0 && finite(min_width))) fail("min_width", min_width, ">= 0");
   if (!(width_margin >= 0.0 && hand.max_width - width_margin > min_width))
     fail("width_margin", width_margin, ">= 0 and max_width - width_margin > min_width");
-  if (!(approach_sweep >= 0.0 && finite(approach_sweep))) fail("approach_sweep", approach_sweep, ">= 0");
-  if (!(contact_tolerance >= 0.0 && finite(contact_tolerance))) fail("contact_tolerance", contact_tolerance, ">= 0");
+  if (!(approach_sweep >= 0.0 && finite(approach_sweep)))
+    fail("approach_sweep", approach_sweep, ">= 0");
+  if (!(contact_tolerance >= 0.0 && finite(contact_tolerance)))
+    fail("contact_tolerance", contact_tolerance, ">= 0");
   if (!(sample_spacing_voxels > 0.0 && sample_spacing_voxels <= 2.0))
     fail("sample_spacing_voxels", sample_spacing_voxels, "in (0, 2]");
-  if (!(table_clearance >= 0.0 && finite(table_clearance))) fail("table_clearance", table_clearance, ">= 0");
+  if (!(table_clearance >= 0.0 && finite(table_clearance)))
+    fail("table_clearance", table_clearance, ">= 0");
   if (!finite(table_height)) fail("table_height", table_height, "finite");
   if (!(width_ramp > 0.0 && finite(width_ramp))) fail("width_ramp", width_ramp, "> 0");
-  if (!(nms_radius_voxels >= 0.0 && finite(nms_radius_voxels))) fail("nms_radius_voxels", nms_radius_voxels, ">= 0");
+  if (!(nms_radius_voxels >= 0.0 && finite(nms_radius_voxels)))
+    fail("nms_radius_voxels", nms_radius_voxels, ">= 0");
   const double weights[] = {weight_antipodal, weight_support, weight_width, weight_observed};
   double sum = 0.0;
   for (double w : weights) {
@@ -65,12 +82,12 @@ constexpr std::uint8_t kFree = 0;
 constexpr std::uint8_t kOccupied = 1;
 constexpr std::uint8_t kUnknown = 2;
 
-// The TSDF as the detector reads it. Values are re-truncated to +-(voxel / truncation), i.e. to one voxel
-// of distance: a true distance field cannot change by more than that between neighbouring centres, and
-// the clamp removes the bias of projective "+1 (far in front)" values that views grazing a wall average
-// into the voxels next to it, which would otherwise pull zero crossings a voxel into the object. The zero
-// set of accurate values is unchanged. Unobserved voxels are NaN, so one check after interpolation
-// suffices.
+// The TSDF as the detector reads it. Values are re-truncated to +-(voxel / truncation), i.e. to one
+// voxel of distance: a true distance field cannot change by more than that between neighbouring
+// centres, and the clamp removes the bias of projective "+1 (far in front)" values that views
+// grazing a wall average into the voxels next to it, which would otherwise pull zero crossings a
+// voxel into the object. The zero set of accurate values is unchanged. Unobserved voxels are NaN,
+// so one check after interpolation suffices.
 class MapField {
  public:
   MapField(const perception::TsdfVolume& tsdf, double table_height)
@@ -83,6 +100,7 @@ class MapField {
         table_height_(table_height) {
     const std::size_t count = grid_.voxel_count();
     values_.resize(count);
+    inside_.resize(count);
     state_.resize(count);
     const auto& v = tsdf.values();
     const auto& w = tsdf.weights();
@@ -98,6 +116,7 @@ class MapField {
         state_[i] = kUnknown;
       }
       if (zc < table_height_) state_[i] = kOccupied;
+      inside_[i] = std::isnan(values_[i]) ? -clamp_ : values_[i];
     }
   }
 
@@ -110,15 +129,23 @@ class MapField {
     return g.x() >= 0 && g.y() >= 0 && g.z() >= 0 && g.x() < n_ && g.y() < n_ && g.z() < n_;
   }
 
-  // Trilinear interpolation between voxel centres (clamped to the outermost centres inside the grid).
-  // NaN when a corner is unobserved. Outside the grid: +clamp (free; the table is the caller's test).
-  double value(const Eigen::Vector3d& p) const {
+  // Trilinear interpolation between voxel centres (clamped to the outermost centres inside the
+  // grid). NaN when a corner is unobserved. Outside the grid: +clamp (free; the table is the
+  // caller's test).
+  double value(const Eigen::Vector3d& p) const { return interpolate(values_, p); }
+  // As value(), with unobserved voxels read as material (-clamp): the hidden interior behind
+  // observed surfaces. Used where the fingers do not go (inside the object) and for contact
+  // normals.
+  double value_inside(const Eigen::Vector3d& p) const { return interpolate(inside_, p); }
+  Eigen::Vector3d gradient_inside(const Eigen::Vector3d& p) const { return gradient(inside_, p); }
+
+  double interpolate(const std::vector<float>& field, const Eigen::Vector3d& p) const {
     int base[3];
     double f[3];
     if (!cell(p, base, f)) return clamp_;
     const std::size_t nn = static_cast<std::size_t>(n_);
     const std::size_t i0 = (static_cast<std::size_t>(base[0]) * nn + base[1]) * nn + base[2];
-    const float* c = values_.data();
+    const float* c = field.data();
     const std::size_t dx = nn * nn, dy = nn;
     const double c00 = c[i0] * (1 - f[2]) + c[i0 + 1] * f[2];
     const double c01 = c[i0 + dy] * (1 - f[2]) + c[i0 + dy + 1] * f[2];
@@ -131,15 +158,15 @@ class MapField {
 
   // Gradient of the trilinear interpolant (per metre); NaN components when a corner is unobserved,
   // zero outside the grid.
-  Eigen::Vector3d gradient(const Eigen::Vector3d& p) const {
+  Eigen::Vector3d gradient(const Eigen::Vector3d& p) const { return gradient(values_, p); }
+  Eigen::Vector3d gradient(const std::vector<float>& field, const Eigen::Vector3d& p) const {
     int base[3];
     double f[3];
     if (!cell(p, base, f)) return Eigen::Vector3d::Zero();
     double c[2][2][2];
     for (int a = 0; a < 2; ++a)
       for (int b = 0; b < 2; ++b)
-        for (int d = 0; d < 2; ++d)
-          c[a][b][d] = values_[lin(base[0] + a, base[1] + b, base[2] + d)];
+        for (int d = 0; d < 2; ++d) c[a][b][d] = field[lin(base[0] + a, base[1] + b, base[2] + d)];
     auto w = [](int bit, double t) { return bit ? t : 1.0 - t; };
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int b = 0; b < 2; ++b)
@@ -165,11 +192,12 @@ class MapField {
     const double gy = (p.y() - origin_.y()) * inv_h_;
     const double gz = (p.z() - origin_.z()) * inv_h_;
     if (!(gx >= 0 && gy >= 0 && gz >= 0 && gx < n_ && gy < n_ && gz < n_)) return false;
-    return !std::isnan(values_[lin(static_cast<int>(gx), static_cast<int>(gy), static_cast<int>(gz))]);
+    return !std::isnan(
+        values_[lin(static_cast<int>(gx), static_cast<int>(gy), static_cast<int>(gz))]);
   }
 
-  // Precise occupancy for hand parts near surfaces: the sign of the interpolant where it is defined, the
-  // containing voxel's state elsewhere.
+  // Precise occupancy for hand parts near surfaces: the sign of the interpolant where it is
+  // defined, the containing voxel's state elsewhere.
   std::uint8_t fine_state(const Eigen::Vector3d& p) const {
     const double v = value(p);
     if (!std::isnan(v)) return v > 0.0 ? kFree : kOccupied;
@@ -204,24 +232,36 @@ class MapField {
   float clamp_;
   double table_height_;
   std::vector<float> values_;
+  std::vector<float> inside_;
   std::vector<std::uint8_t> state_;
 };
 
-// Lattice of points covering a grasp-frame box with spacing <= `spacing` per axis, corners included.
-// Ordered from the box's highest z (nearest the TCP for hand parts behind it) to its lowest, so that
-// collisions near the grasp are found first.
-std::vector<Eigen::Vector3d> box_lattice(const Aabb& box, double spacing) {
-  std::vector<Eigen::Vector3d> pts;
-  if (box.empty()) return pts;
+// Lattice of points covering a grasp-frame box with spacing <= `spacing` per axis, corners
+// included. Ordered from the box's highest z (nearest the TCP for hand parts behind it) to its
+// lowest, so that collisions near the grasp are found first. visit(point) returns false to stop
+// early.
+template <class Visit>
+void for_each_lattice_point(const Aabb& box, double spacing, Visit&& visit) {
+  if (box.empty()) return;
   int n[3];
   const Eigen::Vector3d ext = box.extents();
-  for (int a = 0; a < 3; ++a) n[a] = std::max(2, static_cast<int>(std::ceil(ext[a] / spacing - 1e-9)) + 1);
-  pts.reserve(static_cast<std::size_t>(n[0]) * n[1] * n[2]);
+  for (int a = 0; a < 3; ++a)
+    n[a] = std::max(2, static_cast<int>(std::ceil(ext[a] / spacing - 1e-9)) + 1);
+  const Eigen::Vector3d d(ext.x() / (n[0] - 1), ext.y() / (n[1] - 1), ext.z() / (n[2] - 1));
   for (int k = n[2] - 1; k >= 0; --k)
     for (int i = 0; i < n[0]; ++i)
       for (int j = 0; j < n[1]; ++j)
-        pts.emplace_back(box.min.x() + ext.x() * i / (n[0] - 1), box.min.y() + ext.y() * j / (n[1] - 1),
-                         box.min.z() + ext.z() * k / (n[2] - 1));
+        if (!visit(Eigen::Vector3d(box.min.x() + d.x() * i, box.min.y() + d.y() * j,
+                                   box.min.z() + d.z() * k)))
+          return;
+}
+
+std::vector<Eigen::Vector3d> box_lattice(const Aabb& box, double spacing) {
+  std::vector<Eigen::Vector3d> pts;
+  for_each_lattice_point(box, spacing, [&](const Eigen::Vector3d& p) {
+    pts.push_back(p);
+    return true;
+  });
   return pts;
 }
 
@@ -244,7 +284,7 @@ class Evaluator {
   Evaluator(const AntipodalOptions& o, const perception::TsdfVolume& tsdf)
       : o_(o), field_(tsdf, o.table_height), h_(field_.voxel_size()) {
     spacing_ = o_.sample_spacing_voxels * h_;
-    step_ = 0.5 * h_;
+    step_ = h_;  // crossings are refined linearly between samples
     const HandModel& hand = o_.hand;
     const double W = hand.max_width;
     Aabb palm = hand.palm;
@@ -268,23 +308,29 @@ class Evaluator {
       swept.min.z() -= o_.approach_sweep;
       table_boxes_.push_back(swept);
     }
-    // Pad samples (x, z offsets), 3 x 3 over 70% of the pad.
+    // Pad samples (x, z offsets), 3 x 3: over 90% of the pad for support, 60% for the normal.
     for (int i = -1; i <= 1; ++i)
-      for (int k = -1; k <= 1; ++k)
-        pad_offsets_.emplace_back(0.7 * i * hand.pad_half_x, hand.pad_center_z + 0.7 * k * hand.pad_half_z);
+      for (int k = -1; k <= 1; ++k) {
+        pad_offsets_.emplace_back(0.9 * i * hand.pad_half_x,
+                                  hand.pad_center_z + 0.9 * k * hand.pad_half_z);
+        normal_offsets_.emplace_back(0.6 * i * hand.pad_half_x,
+                                     hand.pad_center_z + 0.6 * k * hand.pad_half_z);
+      }
     cos_max_ = 1.0 / std::sqrt(1.0 + o_.friction_coefficient * o_.friction_coefficient);
   }
 
   const MapField& field() const { return field_; }
 
-  // Lowest point of the hand (open, swept along the approach) minus the allowed height; < 0 collides.
+  // Lowest point of the hand (open, swept along the approach) minus the allowed height; < 0
+  // collides.
   double table_margin(const Eigen::Vector3d& c, const Eigen::Matrix3d& R) const {
     double lowest = std::numeric_limits<double>::infinity();
     for (const Aabb& b : table_boxes_) lowest = std::min(lowest, box_min_z(b, R));
     return c.z() + lowest - (o_.table_height + o_.table_clearance);
   }
 
-  // Stage 1: contacts, width, friction cone and quality. Fills `e` (pose re-centred between contacts).
+  // Stage 1: contacts, width, friction cone and quality. Fills `e` (pose re-centred between
+  // contacts).
   bool score(const Candidate& cand, GraspEvaluation* e) const {
     const HandModel& hand = o_.hand;
     const double W = hand.max_width;
@@ -300,21 +346,18 @@ class Evaluator {
       return false;
     }
 
-    const double v0 = field_.value(cand.point);
-    if (std::isnan(v0)) {
-      e->rejection = GraspRejection::kUnobserved;
-      return false;
-    }
+    const double v0 = field_.value_inside(cand.point);
     if (v0 > 0.0) {
       e->rejection = GraspRejection::kNoContact;
       return false;
     }
-    // Inside-out: where the closing line leaves the material on both sides.
+    // Inside-out: where the closing line leaves the material (or the unobserved interior) on both
+    // sides.
     double s_plus = 0.0, s_minus = 0.0;
     int r = exit_along(cand.point, y, v0, w_hi, &s_plus);
     if (r == 1) r = exit_along(cand.point, -y, v0, w_hi - s_plus, &s_minus);
     if (r != 1) {
-      e->rejection = r < 0 ? GraspRejection::kUnobserved : GraspRejection::kWidth;
+      e->rejection = GraspRejection::kWidth;
       return false;
     }
     const double half = 0.5 * (s_plus + s_minus);
@@ -327,38 +370,50 @@ class Evaluator {
       e->rejection = GraspRejection::kWidth;
       return false;
     }
+    // The contacts must be observed surfaces, not the boundary between free and unobserved space (a
+    // shadow): the material just behind each contact has been seen.
+    if (!field_.observed(e->contacts[0] + 0.5 * h_ * y) ||
+        !field_.observed(e->contacts[1] - 0.5 * h_ * y)) {
+      e->rejection = GraspRejection::kUnobserved;
+      return false;
+    }
     if (table_margin(c, R) < 0.0) {
       e->rejection = GraspRejection::kTable;
       return false;
     }
-    // Outside-in along the pad centre line: each finger, from full opening, must travel through observed
-    // free space and meet nothing before the contact.
+    // Outside-in along the pad centre line: each finger, from full opening, must travel through
+    // observed free space and meet nothing before the contact.
     for (int side = -1; side <= 1; side += 2) {
       const Eigen::Vector3d dir = side * y;  // from the centre toward this finger
       for (double s = 0.5 * W; s > half + o_.contact_tolerance; s -= step_) {
-        const double v = field_.value(c + s * dir);
-        if (std::isnan(v)) {
+        const std::uint8_t st = field_.fine_state(c + s * dir);
+        if (st == kUnknown) {
           e->rejection = GraspRejection::kUnobserved;
           return false;
         }
-        if (v <= 0.0) {
+        if (st == kOccupied) {
           e->rejection = s == 0.5 * W ? GraspRejection::kCollision : GraspRejection::kGap;
           return false;
         }
       }
     }
-    // Contact normals and the friction cone.
+    // Contact normals: the mean gradient over the pad footprint on the contact plane (the pad
+    // touches a patch, and a point gradient of a 7.5 mm grid is noisy near edges); then the
+    // friction cone.
+    const Eigen::Vector3d x = R.col(0);
     double q_side[2];
     for (int i = 0; i < 2; ++i) {
-      const Eigen::Vector3d g = field_.gradient(e->contacts[i]);
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (const auto& [ox, oz] : normal_offsets_)
+        g += field_.gradient_inside(e->contacts[i] + ox * x + oz * a);
       const double gn = g.norm();
-      if (!(gn > 1e-9)) {  // NaN (unobserved corner) or flat
-        e->rejection = std::isnan(gn) ? GraspRejection::kUnobserved : GraspRejection::kNoContact;
+      if (!(gn > 1e-9)) {
+        e->rejection = GraspRejection::kNoContact;
         return false;
       }
       e->normals[i] = g / gn;
-      // The -y finger pushes along +y, the +y finger along -y; each force must lie in the cone around the
-      // inward normal.
+      // The -y finger pushes along +y, the +y finger along -y; each force must lie in the cone
+      // around the inward normal.
       const double cos_t = i == 0 ? -e->normals[i].dot(y) : e->normals[i].dot(y);
       if (!(cos_t > cos_max_)) {
         e->rejection = GraspRejection::kFriction;
@@ -372,14 +427,14 @@ class Evaluator {
       e->rejection = GraspRejection::kFriction;
       return false;
     }
-    // Pad support: surface within contact_tolerance behind each pad sample.
-    const Eigen::Vector3d x = R.col(0);
+    // Pad support: material (or hidden interior) within contact_tolerance behind each pad sample.
     double supported[2] = {0.0, 0.0};
     for (int i = 0; i < 2; ++i) {
       const Eigen::Vector3d inward = (i == 0 ? 1.0 : -1.0) * y;
       for (const auto& [ox, oz] : pad_offsets_) {
-        const double v = field_.value(e->contacts[i] + ox * x + oz * a + o_.contact_tolerance * inward);
-        if (v <= 0.0) supported[i] += 1.0;  // false for NaN
+        const double v =
+            field_.value_inside(e->contacts[i] + ox * x + oz * a + o_.contact_tolerance * inward);
+        if (v <= 0.0) supported[i] += 1.0;
       }
       supported[i] /= static_cast<double>(pad_offsets_.size());
     }
@@ -406,7 +461,8 @@ class Evaluator {
     // Width margin.
     {
       const double upper = std::clamp((w_hi - width) / o_.width_ramp, 0.0, 1.0);
-      const double lower = o_.min_width > 0.0 ? std::clamp((width - o_.min_width) / o_.min_width, 0.0, 1.0) : 1.0;
+      const double lower =
+          o_.min_width > 0.0 ? std::clamp((width - o_.min_width) / o_.min_width, 0.0, 1.0) : 1.0;
       e->terms.width = upper * lower;
     }
     const QualityTerms& t = e->terms;
@@ -414,19 +470,20 @@ class Evaluator {
       e->rejection = GraspRejection::kWidth;
       return false;
     }
-    e->grasp.quality = std::exp(o_.weight_antipodal * std::log(t.antipodal) + o_.weight_support * std::log(t.support) +
-                                o_.weight_width * std::log(t.width) + o_.weight_observed * std::log(t.observed));
+    e->grasp.quality = std::exp(
+        o_.weight_antipodal * std::log(t.antipodal) + o_.weight_support * std::log(t.support) +
+        o_.weight_width * std::log(t.width) + o_.weight_observed * std::log(t.observed));
     e->rejection = GraspRejection::kNone;
     return true;
   }
 
   // Stage 2: the hand against the map at the re-centred pose.
-  GraspRejection collide(const GraspEvaluation& e) const {
+  GraspRejection collide(const Grasp& g) const {
     const HandModel& hand = o_.hand;
     const double W = hand.max_width;
-    const Eigen::Matrix3d R = e.grasp.pose.linear();
-    const Eigen::Vector3d c = e.grasp.pose.translation();
-    const double half = 0.5 * e.grasp.width;
+    const Eigen::Matrix3d R = g.pose.linear();
+    const Eigen::Vector3d c = g.pose.translation();
+    const double half = 0.5 * g.width;
     const double z_min = o_.table_height + o_.table_clearance;
     if (table_margin(c, R) < 0.0) return GraspRejection::kTable;
 
@@ -438,16 +495,27 @@ class Evaluator {
       const double inner = half + o_.contact_tolerance;
       const double outer = 0.5 * W + hand.finger_thickness;
       if (outer <= inner) continue;
-      Aabb sweep(Eigen::Vector3d(-hand.finger_half_x, side < 0 ? -outer : inner, hand.finger_base_z),
-                 Eigen::Vector3d(hand.finger_half_x, side < 0 ? -inner : outer, hand.finger_tip_z));
-      for (const Eigen::Vector3d& o : box_lattice(sweep, spacing_)) {
+      Aabb sweep(
+          Eigen::Vector3d(-hand.finger_half_x, side < 0 ? -outer : inner, hand.finger_base_z),
+          Eigen::Vector3d(hand.finger_half_x, side < 0 ? -inner : outer, hand.finger_tip_z));
+      GraspRejection result = GraspRejection::kNone;
+      for_each_lattice_point(sweep, spacing_, [&](const Eigen::Vector3d& o) {
         const Eigen::Vector3d p = c + R * o;
-        if (p.z() < z_min) return GraspRejection::kTable;
+        if (p.z() < z_min) {
+          result = GraspRejection::kTable;
+          return false;
+        }
         const std::uint8_t s = field_.fine_state(p);
-        if (s != kFree) return verdict(s);
-      }
+        if (s != kFree) {
+          result = verdict(s);
+          return false;
+        }
+        return true;
+      });
+      if (result != GraspRejection::kNone) return result;
     }
-    // Palm, camera and the open fingers swept back to the pregrasp (voxel test, conservative by <= h/2).
+    // Palm, camera and the open fingers swept back to the pregrasp (voxel test, conservative by <=
+    // h/2).
     for (const auto& lattice : body_)
       for (const Eigen::Vector3d& o : lattice) {
         const Eigen::Vector3d p = c + R * o;
@@ -459,13 +527,13 @@ class Evaluator {
   }
 
  private:
-  // Marches from `o` (value v0 <= 0) along `dir` until the value turns positive. 1: found (*s = crossing
-  // distance); 0: not within max_s; -1: unobserved space first.
-  int exit_along(const Eigen::Vector3d& o, const Eigen::Vector3d& dir, double v0, double max_s, double* s_out) const {
+  // Marches from `o` (value v0 <= 0) along `dir` until value_inside() turns positive. 1: found (*s
+  // = crossing distance); 0: not within max_s.
+  int exit_along(const Eigen::Vector3d& o, const Eigen::Vector3d& dir, double v0, double max_s,
+                 double* s_out) const {
     double prev_s = 0.0, prev_v = v0;
     for (double s = step_; s <= max_s + step_; s += step_) {
-      const double v = field_.value(o + s * dir);
-      if (std::isnan(v)) return -1;
+      const double v = field_.value_inside(o + s * dir);
       if (v > 0.0) {
         const double t = -prev_v / (v - prev_v);
         *s_out = prev_s + t * (s - prev_s);
@@ -486,6 +554,7 @@ class Evaluator {
   std::vector<std::vector<Eigen::Vector3d>> body_;
   std::vector<Aabb> table_boxes_;
   std::vector<std::pair<double, double>> pad_offsets_;
+  std::vector<std::pair<double, double>> normal_offsets_;
 };
 
 struct SurfacePoint {
@@ -493,8 +562,9 @@ struct SurfacePoint {
   Eigen::Vector3d n;
 };
 
-// Zero crossings of the field along grid lines between observed neighbouring centres, at most one per
-// block of b^3 voxels (the first in C order), with the normalised gradient as the outward normal.
+// Zero crossings of the field along grid lines between observed neighbouring centres, at most one
+// per block of b^3 voxels (the first in C order), with the normalised gradient as the outward
+// normal.
 std::vector<SurfacePoint> surface_points(const MapField& f, int b, double min_z) {
   std::vector<SurfacePoint> out;
   const int n = f.resolution();
@@ -519,7 +589,7 @@ std::vector<SurfacePoint> surface_points(const MapField& f, int b, double min_z)
                 Eigen::Vector3d p = c0;
                 p[a] += h * (static_cast<double>(v0) / (static_cast<double>(v0) - v1));
                 if (p.z() < min_z) continue;
-                const Eigen::Vector3d g = f.gradient(p);
+                const Eigen::Vector3d g = f.gradient_inside(p);
                 const double gn = g.norm();
                 if (!(gn > 1e-9)) continue;
                 out.push_back({p, g / gn});
@@ -532,13 +602,17 @@ std::vector<SurfacePoint> surface_points(const MapField& f, int b, double min_z)
 
 // Unit vectors u, v spanning the plane orthogonal to unit `a`, chosen deterministically.
 void plane_basis(const Eigen::Vector3d& a, Eigen::Vector3d* u, Eigen::Vector3d* v) {
-  const Eigen::Vector3d ref = std::abs(a.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d ref =
+      std::abs(a.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
   *u = (ref - ref.dot(a) * a).normalized();
   *v = a.cross(*u);
 }
 
-std::vector<Candidate> generate(const AntipodalOptions& o, const std::vector<SurfacePoint>& points, double h) {
-  std::vector<Candidate> out;
+// Calls visit(candidate) for every closing line of every surface point (docs/GRASPING.md,
+// "Candidates").
+template <class Visit>
+void generate(const AntipodalOptions& o, const std::vector<SurfacePoint>& points, double h,
+              Visit&& visit) {
   const double cos_facing = std::cos(M_PI / 4);
   const double cos_duplicate = std::cos(deg_to_rad(10.0));
   for (const SurfacePoint& sp : points) {
@@ -559,7 +633,7 @@ std::vector<Candidate> generate(const AntipodalOptions& o, const std::vector<Sur
         for (double d : o.depths)
           for (int k = 0; k < o.yaw_count; ++k) {
             const double psi = M_PI * k / o.yaw_count;
-            out.push_back({sp.p + d * a, a, std::cos(psi) * u + std::sin(psi) * v});
+            visit(Candidate{sp.p + d * a, a, std::cos(psi) * u + std::sin(psi) * v});
           }
       } else {
         // The approach runs along the surface: close along the normal through the surface point.
@@ -568,16 +642,15 @@ std::vector<Candidate> generate(const AntipodalOptions& o, const std::vector<Sur
         const double psi0 = std::atan2(nt.dot(v), nt.dot(u));
         for (double off : o.tangent_yaw_offsets_deg) {
           const double psi = psi0 + deg_to_rad(off);
-          out.push_back({sp.p - 0.5 * h * sp.n, a, std::cos(psi) * u + std::sin(psi) * v});
+          visit(Candidate{sp.p - 0.5 * h * sp.n, a, std::cos(psi) * u + std::sin(psi) * v});
         }
       }
     }
   }
-  return out;
 }
 
-// Canonical closing direction: the fingers are symmetric, so y and -y describe the same grasp; keep the
-// one whose first non-negligible component (world x, then y, then z) is positive.
+// Canonical closing direction: the fingers are symmetric, so y and -y describe the same grasp; keep
+// the one whose first non-negligible component (world x, then y, then z) is positive.
 Eigen::Vector3d canonical_closing(const Eigen::Vector3d& y) {
   for (int a = 0; a < 3; ++a)
     if (std::abs(y[a]) > 1e-6) return y[a] > 0 ? y : Eigen::Vector3d(-y);
@@ -586,20 +659,25 @@ Eigen::Vector3d canonical_closing(const Eigen::Vector3d& y) {
 
 }  // namespace
 
-AntipodalDetector::AntipodalDetector(const AntipodalOptions& options) : options_(options) { options_.validate(); }
+AntipodalDetector::AntipodalDetector(const AntipodalOptions& options) : options_(options) {
+  options_.validate();
+}
 
 AntipodalDetector::AntipodalDetector(const GraspConfig& config) : options_() {
   options_.friction_coefficient = config.friction_coefficient;
   options_.validate();
 }
 
-GraspEvaluation AntipodalDetector::evaluate(const perception::TsdfVolume& tsdf, const Pose& T_world_grasp) const {
-  if (!is_valid_pose(T_world_grasp, 1e-6)) throw InputError("antipodal evaluate: T_world_grasp is not a rigid transform");
+GraspEvaluation AntipodalDetector::evaluate(const perception::TsdfVolume& tsdf,
+                                            const Pose& T_world_grasp) const {
+  if (!is_valid_pose(T_world_grasp, 1e-6))
+    throw InputError("antipodal evaluate: T_world_grasp is not a rigid transform");
   Evaluator ev(options_, tsdf);
   GraspEvaluation e;
-  const Candidate cand{T_world_grasp.translation(), T_world_grasp.linear().col(2), T_world_grasp.linear().col(1)};
+  const Candidate cand{T_world_grasp.translation(), T_world_grasp.linear().col(2),
+                       T_world_grasp.linear().col(1)};
   if (!ev.score(cand, &e)) return e;
-  e.rejection = ev.collide(e);
+  e.rejection = ev.collide(e.grasp);
   return e;
 }
 
@@ -607,42 +685,45 @@ std::vector<Grasp> AntipodalDetector::detect(const perception::TsdfVolume& tsdf)
   stats_ = Stats();
   Evaluator ev(options_, tsdf);
   const double h = tsdf.grid().voxel_size();
-  const auto points =
-      surface_points(ev.field(), options_.surface_block, options_.table_height + options_.min_surface_height);
+  const auto points = surface_points(ev.field(), options_.surface_block,
+                                     options_.table_height + options_.min_surface_height);
   stats_.surface_points = points.size();
-  std::vector<Candidate> candidates = generate(options_, points, h);
-  stats_.candidates = candidates.size();
-
-  std::vector<GraspEvaluation> scored;
-  for (Candidate& cand : candidates) {
+  std::vector<Grasp> scored;
+  generate(options_, points, h, [&](Candidate cand) {
+    ++stats_.candidates;
     cand.closing = canonical_closing(cand.closing);
     GraspEvaluation e;
-    if (ev.score(cand, &e)) scored.push_back(e);
-  }
-  stats_.scored = scored.size();
-  std::stable_sort(scored.begin(), scored.end(), [](const GraspEvaluation& a, const GraspEvaluation& b) {
-    return a.grasp.quality > b.grasp.quality;
+    if (ev.score(cand, &e))
+      scored.push_back(e.grasp);
+    else
+      ++stats_.outcomes[static_cast<int>(e.rejection)];
   });
+  stats_.scored = scored.size();
+  sort_by_quality(&scored);
 
-  // Greedy non-maximum suppression in quality order; the (expensive) hand check runs only for candidates
-  // that no better accepted grasp suppresses, which gives the same result as checking all first.
+  // Greedy non-maximum suppression in quality order; the (expensive) hand check runs only for
+  // candidates that no better accepted grasp suppresses, which gives the same result as checking
+  // all first.
   const double r = options_.nms_radius_voxels * h;
   const double r2 = r * r;
   const double cell = std::max(r, 1e-6);
   auto key = [cell](const Eigen::Vector3d& p) {
-    const auto q = [cell](double x) { return static_cast<std::int64_t>(std::floor(x / cell)) + (1 << 20); };
+    const auto q = [cell](double x) {
+      return static_cast<std::int64_t>(std::floor(x / cell)) + (1 << 20);
+    };
     return (q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z());
   };
   std::unordered_map<std::int64_t, std::vector<int>> buckets;
   std::vector<Grasp> out;
-  for (const GraspEvaluation& e : scored) {
-    const Eigen::Vector3d p = e.grasp.position();
+  for (const Grasp& g : scored) {
+    const Eigen::Vector3d p = g.position();
     bool suppressed = false;
     const std::int64_t k0 = key(p);
     for (int dx = -1; dx <= 1 && !suppressed; ++dx)
       for (int dy = -1; dy <= 1 && !suppressed; ++dy)
         for (int dz = -1; dz <= 1 && !suppressed; ++dz) {
-          auto it = buckets.find(k0 + (static_cast<std::int64_t>(dx) << 42) + (static_cast<std::int64_t>(dy) << 21) + dz);
+          auto it = buckets.find(k0 + (static_cast<std::int64_t>(dx) << 42) +
+                                 (static_cast<std::int64_t>(dy) << 21) + dz);
           if (it == buckets.end()) continue;
           for (int idx : it->second)
             if ((out[idx].position() - p).squaredNorm() <= r2) {
@@ -652,9 +733,13 @@ std::vector<Grasp> AntipodalDetector::detect(const perception::TsdfVolume& tsdf)
         }
     if (suppressed) continue;
     ++stats_.collision_checked;
-    if (ev.collide(e) != GraspRejection::kNone) continue;
+    const GraspRejection rejection = ev.collide(g);
+    if (rejection != GraspRejection::kNone) {
+      ++stats_.outcomes[static_cast<int>(rejection)];
+      continue;
+    }
     buckets[k0].push_back(static_cast<int>(out.size()));
-    out.push_back(e.grasp);
+    out.push_back(g);
   }
   stats_.accepted = out.size();
   return out;

@@ -10,7 +10,8 @@ void sort_by_quality(std::vector<Grasp>* grasps) {
                    [](const Grasp& a, const Grasp& b) { return a.quality > b.quality; });
 }
 
-Pose grasp_pose(const Eigen::Vector3d& position, const Eigen::Vector3d& approach, const Eigen::Vector3d& closing) {
+Pose grasp_pose(const Eigen::Vector3d& position, const Eigen::Vector3d& approach,
+                const Eigen::Vector3d& closing) {
   const Eigen::Vector3d z = approach.normalized();
   Eigen::Vector3d y = closing - closing.dot(z) * z;
   assert(y.norm() > 1e-9 && "closing direction parallel to the approach");

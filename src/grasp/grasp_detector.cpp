@@ -30,9 +30,10 @@ void register_grasp_detector(const std::string& name, GraspDetectorFactory facto
 }
 
 void register_builtin_grasp_detectors() {
-  register_grasp_detector("antipodal", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
-    return std::make_unique<AntipodalDetector>(config);
-  });
+  register_grasp_detector("antipodal",
+                          [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
+                            return std::make_unique<AntipodalDetector>(config);
+                          });
 }
 
 std::vector<std::string> grasp_detector_names() {
@@ -43,7 +44,8 @@ std::vector<std::string> grasp_detector_names() {
   return names;
 }
 
-std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name, const GraspConfig& config) {
+std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name,
+                                                   const GraspConfig& config) {
   GraspDetectorFactory factory;
   {
     Registry& r = registry();
@@ -55,7 +57,8 @@ std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name, cons
     std::string known;
     for (const auto& n : grasp_detector_names()) known += (known.empty() ? "" : ", ") + n;
     if (known.empty()) known = "none (call register_builtin_grasp_detectors() first)";
-    throw NotFoundError("unknown grasp detector '" + name + "' (grasp.detector); registered: " + known);
+    throw NotFoundError("unknown grasp detector '" + name +
+                        "' (grasp.detector); registered: " + known);
   }
   return factory(config);
 }

@@ -14,7 +14,8 @@ Aabb target_region(const GridSpec& grid, const VoxelBox& b_t) {
 
 GraspFilter::GraspFilter(double quality_threshold) : tau_q_(quality_threshold) {
   if (!(quality_threshold >= 0.0 && quality_threshold <= 1.0))
-    throw ConfigError("grasp.quality_threshold: " + std::to_string(quality_threshold) + " is not in [0, 1]");
+    throw ConfigError("grasp.quality_threshold: " + std::to_string(quality_threshold) +
+                      " is not in [0, 1]");
 }
 
 std::vector<Grasp> GraspFilter::filter(const std::vector<Grasp>& grasps, const Aabb& box) const {
@@ -30,7 +31,8 @@ std::optional<Grasp> GraspFilter::best(const std::vector<Grasp>& grasps, const A
   std::optional<Grasp> best;
   if (box.empty()) return best;
   for (const Grasp& g : grasps)
-    if (g.quality > tau_q_ && box.contains(g.position()) && (!best || g.quality > best->quality)) best = g;
+    if (g.quality > tau_q_ && box.contains(g.position()) && (!best || g.quality > best->quality))
+      best = g;
   return best;
 }
 

@@ -11,12 +11,13 @@
 
 namespace nbvgrasp::grasp {
 
-/// Grasp detector (paper section 2.3; VGN in the paper): the TSDF map in, candidate grasps out, sorted
-/// by quality (best first), one per neighbourhood (non-maximum suppression). The map is the only input, so
-/// a network with VGN's architecture (40^3 TSDF in; quality, rotation, width out) can replace the
-/// analytic default without changing any caller.
+/// Grasp detector (paper section 2.3; VGN in the paper): the TSDF map in, candidate grasps out,
+/// sorted by quality (best first), one per neighbourhood (non-maximum suppression). The map is the
+/// only input, so a network with VGN's architecture (40^3 TSDF in; quality, rotation, width out)
+/// can replace the analytic default without changing any caller.
 ///
-/// Thread safety: one instance must not run detect() concurrently; separate instances are independent.
+/// Thread safety: one instance must not run detect() concurrently; separate instances are
+/// independent.
 class GraspDetector {
  public:
   virtual ~GraspDetector() = default;
@@ -24,14 +25,17 @@ class GraspDetector {
   virtual std::string name() const = 0;
 };
 
-using GraspDetectorFactory = std::function<std::unique_ptr<GraspDetector>(const GraspConfig& config)>;
+using GraspDetectorFactory =
+    std::function<std::unique_ptr<GraspDetector>(const GraspConfig& config)>;
 
 /// Registers the built-in detectors (`antipodal`). Idempotent; call before make_grasp_detector().
 void register_builtin_grasp_detectors();
-/// Adds (or replaces) a detector factory under `name`. Throws InputError for an empty name or factory.
+/// Adds (or replaces) a detector factory under `name`. Throws InputError for an empty name or
+/// factory.
 void register_grasp_detector(const std::string& name, GraspDetectorFactory factory);
 /// Creates a registered detector. Unknown names throw NotFoundError listing the registered ones.
-std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name, const GraspConfig& config);
+std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name,
+                                                   const GraspConfig& config);
 /// Registered names, sorted.
 std::vector<std::string> grasp_detector_names();
 

@@ -11,8 +11,8 @@
 
 namespace nbvgrasp::grasp {
 
-/// World box of the semantic bounding box B_t (GridSpec::box_bounds); empty when B_t is empty, so that
-/// no grasp passes the filter before the target has been seen.
+/// World box of the semantic bounding box B_t (GridSpec::box_bounds); empty when B_t is empty, so
+/// that no grasp passes the filter before the target has been seen.
 Aabb target_region(const GridSpec& grid, const VoxelBox& b_t);
 
 /// Semantic grasp filter, paper eq. 6: g* = argmax q_i over the candidates with q_i > tau_q whose
@@ -35,21 +35,23 @@ class GraspFilter {
   double tau_q_;
 };
 
-/// Stability window T (paper section 2.3, after Breyer et al. 2022): a grasp is executed only after a
-/// valid grasp at (nearly) the same place has been found in T views.
+/// Stability window T (paper section 2.3, after Breyer et al. 2022): a grasp is executed only after
+/// a valid grasp at (nearly) the same place has been found in T views.
 ///
-/// Rule: each update() records one view's valid grasps (the output of GraspFilter::filter). The candidate
-/// is the best grasp of the latest view. A view supports the candidate when it holds a valid grasp whose
-/// position is within `radius` of the candidate's. support() counts supporting views back from the latest
-/// one (which always supports itself): with `consecutive` (the default) the count stops at the first view
-/// that does not support, otherwise every recorded view counts. The grasp is ready when support() >= T.
-/// A view without valid grasps has no candidate (not ready) and, when consecutive, breaks every chain; a
-/// jump of the best grasp to a place that earlier views did not support starts again from 1.
+/// Rule: each update() records one view's valid grasps (the output of GraspFilter::filter). The
+/// candidate is the best grasp of the latest view. A view supports the candidate when it holds a
+/// valid grasp whose position is within `radius` of the candidate's. support() counts supporting
+/// views back from the latest one (which always supports itself): with `consecutive` (the default)
+/// the count stops at the first view that does not support, otherwise every recorded view counts.
+/// The grasp is ready when support() >= T. A view without valid grasps has no candidate (not ready)
+/// and, when consecutive, breaks every chain; a jump of the best grasp to a place that earlier
+/// views did not support starts again from 1.
 class StabilityWindow {
  public:
   /// Throws ConfigError when window < 1 or radius is negative or not finite.
   StabilityWindow(int window, double radius_m, bool consecutive = true);
-  /// T = stability_window, radius = stability_radius_voxels * voxel_size, consecutive as configured.
+  /// T = stability_window, radius = stability_radius_voxels * voxel_size, consecutive as
+  /// configured.
   StabilityWindow(const GraspConfig& config, double voxel_size);
 
   /// Records one view; returns ready().
@@ -73,7 +75,8 @@ class StabilityWindow {
   int views_ = 0;
   int support_ = 0;
   std::optional<Grasp> candidate_;
-  std::deque<std::vector<Eigen::Vector3d>> history_;  ///< valid grasp positions per view, newest last
+  std::deque<std::vector<Eigen::Vector3d>>
+      history_;  ///< valid grasp positions per view, newest last
 };
 
 }  // namespace nbvgrasp::grasp

@@ -1,0 +1,551 @@
+// Tests of the grasp module: the analytic antipodal detector on TSDF maps integrated from exact
+// analytic depth images (per-pixel ray casts against boxes on the table plane z = 0), the registry,
+// the semantic grasp filter (eq. 6) and the stability window.
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "nbvgrasp/core/aabb.hpp"
+#include "nbvgrasp/core/config.hpp"
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/geometry.hpp"
+#include "nbvgrasp/grasp/antipodal_detector.hpp"
+#include "nbvgrasp/grasp/grasp.hpp"
+#include "nbvgrasp/grasp/grasp_detector.hpp"
+#include "nbvgrasp/grasp/grasp_filter.hpp"
+#include "nbvgrasp/perception/tsdf_volume.hpp"
+
+namespace nbvgrasp::grasp {
+namespace {
+
+using Eigen::Vector3d;
+
+// ---------------------------------------------------------------------------------------------------
+// Analytic scenes: axis-aligned boxes resting on the infinite table plane z = 0.
+
+struct BoxScene {
+  std::vector<Aabb> boxes;
+
+  // Exact depth along the optical axis: the nearest hit of the pixel's ray (through the integer
+  // pixel coordinates) with a box or the table; 0 (no return) where nothing is hit.
+  DepthImage render(const PinholeIntrinsics& K, const Pose& T_world_camera) const {
+    DepthImage depth(K.width, K.height, 0.0f);
+    const Eigen::Matrix3d R = T_world_camera.linear();
+    const Vector3d o = T_world_camera.translation();
+    for (int v = 0; v < K.height; ++v)
+      for (int u = 0; u < K.width; ++u) {
+        const Vector3d d = R * K.ray(u, v);  // camera z component 1: the ray parameter is the depth
+        double best = std::numeric_limits<double>::infinity();
+        if (d.z() < -1e-12 && o.z() > 0.0) best = -o.z() / d.z();
+        for (const Aabb& b : boxes) {
+          double t0, t1;
+          if (b.intersect_ray(o, d, &t0, &t1) && t0 > 1e-9 && t0 < best) best = t0;
+        }
+        if (std::isfinite(best)) depth.at(u, v) = static_cast<float>(best);
+      }
+    return depth;
+  }
+};
+
+Aabb box_on_table(double x, double y, const Vector3d& size) {
+  return Aabb(Vector3d(x - 0.5 * size.x(), y - 0.5 * size.y(), 0.0),
+              Vector3d(x + 0.5 * size.x(), y + 0.5 * size.y(), size.z()));
+}
+
+const Config& config() {
+  static const Config c;
+  return c;
+}
+
+Pose view(double azimuth_deg, double elevation_deg) {
+  return hemisphere_view(config().workspace.center(), 0.45, deg_to_rad(azimuth_deg),
+                         deg_to_rad(elevation_deg));
+}
+
+// "Seen from above": the top view plus four views at 60 deg elevation around the scene.
+std::vector<Pose> top_views() {
+  return {view(0, 90), view(30, 60), view(120, 60), view(210, 60), view(300, 60)};
+}
+
+perception::TsdfVolume integrate(const BoxScene& scene, const std::vector<Pose>& views) {
+  perception::TsdfVolume tsdf(config());
+  const PinholeIntrinsics& K = config().camera.intrinsics;
+  for (const Pose& T : views) tsdf.integrate(scene.render(K, T), K, T, config().tsdf.max_depth);
+  return tsdf;
+}
+
+double voxel() { return config().grid().voxel_size(); }
+
+bool is_top_down(const Grasp& g, double max_angle_deg = 15.0) {
+  return g.approach().dot(Vector3d(0, 0, -1)) > std::cos(deg_to_rad(max_angle_deg));
+}
+
+Pose top_down_pose(const Vector3d& position, const Vector3d& closing) {
+  return grasp_pose(position, Vector3d(0, 0, -1), closing);
+}
+
+// Scene maps are built once per test binary (rendering dominates the cost).
+const perception::TsdfVolume& cube_map() {
+  static const perception::TsdfVolume tsdf =
+      integrate(BoxScene{{box_on_table(0.5, 0.0, Vector3d(0.05, 0.05, 0.05))}}, top_views());
+  return tsdf;
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Grasp frame and hand model.
+
+TEST(GraspFrame, GraspPoseHasApproachAsZAndClosingAsY) {
+  const Pose p = grasp_pose(Vector3d(1, 2, 3), Vector3d(0, 0, -2), Vector3d(1, 0, 0.5));
+  EXPECT_TRUE(is_valid_pose(p, 1e-12));
+  EXPECT_TRUE(p.linear().col(2).isApprox(Vector3d(0, 0, -1)));
+  EXPECT_TRUE(
+      p.linear().col(1).isApprox(Vector3d(1, 0, 0)));  // orthogonalised against the approach
+  EXPECT_NEAR(p.linear().determinant(), 1.0, 1e-12);
+  Grasp g{p, 0.05, 0.9};
+  EXPECT_TRUE(g.position().isApprox(Vector3d(1, 2, 3)));
+  EXPECT_TRUE(g.approach().isApprox(Vector3d(0, 0, -1)));
+}
+
+TEST(GraspFrame, SortByQualityIsStableAndDescending) {
+  std::vector<Grasp> g(4);
+  g[0].quality = 0.5;
+  g[1].quality = 0.9;
+  g[2].quality = 0.5;
+  g[3].quality = 0.7;
+  g[0].width = 1;
+  g[2].width = 2;
+  sort_by_quality(&g);
+  EXPECT_DOUBLE_EQ(g[0].quality, 0.9);
+  EXPECT_DOUBLE_EQ(g[1].quality, 0.7);
+  EXPECT_DOUBLE_EQ(g[2].width, 1);  // equal qualities keep their order
+  EXPECT_DOUBLE_EQ(g[3].width, 2);
+}
+
+TEST(HandModel, FingersOpenSymmetricallyAlongY) {
+  const HandModel hand;
+  const Aabb left = hand.finger(0.06, -1), right = hand.finger(0.06, +1);
+  EXPECT_DOUBLE_EQ(left.max.y(), -0.03);
+  EXPECT_DOUBLE_EQ(right.min.y(), 0.03);
+  EXPECT_NEAR(right.max.y() - right.min.y(), 0.0152, 1e-12);
+  // Pads span hand z 0.0944..0.1129 (TCP at 0.1034): the pad centre is at the TCP.
+  EXPECT_NEAR(hand.pad_center_z - hand.pad_half_z, 0.0944 - 0.1034, 1e-4);
+  EXPECT_NEAR(hand.finger_tip_z, 0.1129 - 0.1034, 1e-9);
+  // The palm is long along the closing axis and sits behind the finger bases.
+  EXPECT_GT(hand.palm.extents().y(), hand.palm.extents().x());
+  EXPECT_DOUBLE_EQ(hand.palm.max.z(), hand.finger_base_z);
+  EXPECT_EQ(hand.parts(0.08).size(), 4u);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Registry.
+
+TEST(GraspRegistry, BuiltinAntipodalIsRegisteredAndCreated) {
+  register_builtin_grasp_detectors();
+  register_builtin_grasp_detectors();  // idempotent
+  const auto names = grasp_detector_names();
+  EXPECT_NE(std::find(names.begin(), names.end(), "antipodal"), names.end());
+  auto det = make_grasp_detector("antipodal", config().grasp);
+  ASSERT_NE(det, nullptr);
+  EXPECT_EQ(det->name(), "antipodal");
+}
+
+TEST(GraspRegistry, UnknownNameThrowsNotFoundListingNames) {
+  register_builtin_grasp_detectors();
+  try {
+    make_grasp_detector("vgn-net", config().grasp);
+    FAIL() << "expected NotFoundError";
+  } catch (const NotFoundError& e) {
+    EXPECT_NE(std::string(e.what()).find("vgn-net"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("antipodal"), std::string::npos);
+  }
+}
+
+TEST(GraspRegistry, CustomDetectorPlugsIn) {
+  class Fixed : public GraspDetector {
+   public:
+    std::vector<Grasp> detect(const perception::TsdfVolume&) override {
+      return {Grasp{Pose::Identity(), 0.04, 0.8}};
+    }
+    std::string name() const override { return "fixed"; }
+  };
+  register_grasp_detector("test-fixed",
+                          [](const GraspConfig&) { return std::make_unique<Fixed>(); });
+  auto det = make_grasp_detector("test-fixed", config().grasp);
+  const auto grasps = det->detect(cube_map());
+  ASSERT_EQ(grasps.size(), 1u);
+  EXPECT_DOUBLE_EQ(grasps[0].width, 0.04);
+  EXPECT_THROW(
+      register_grasp_detector("", [](const GraspConfig&) { return std::make_unique<Fixed>(); }),
+      InputError);
+  EXPECT_THROW(register_grasp_detector("x", nullptr), InputError);
+}
+
+TEST(GraspRegistry, FactoryUsesConfiguredFrictionAndRejectsNonPositive) {
+  GraspConfig cfg;
+  cfg.friction_coefficient = 0.3;
+  AntipodalDetector det(cfg);
+  EXPECT_DOUBLE_EQ(det.options().friction_coefficient, 0.3);
+  cfg.friction_coefficient = 0.0;
+  EXPECT_THROW(AntipodalDetector{cfg}, ConfigError);
+  AntipodalOptions bad;
+  bad.weight_width = 0.5;  // weights no longer sum to 1
+  EXPECT_THROW(AntipodalDetector{bad}, ConfigError);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Detector on analytic maps.
+
+TEST(AntipodalDetector, EmptyAndTableOnlyMapsGiveNoGrasps) {
+  AntipodalDetector det;
+  perception::TsdfVolume empty(config());
+  EXPECT_TRUE(det.detect(empty).empty());
+  const auto table_only = integrate(BoxScene{}, top_views());
+  EXPECT_TRUE(det.detect(table_only).empty());
+}
+
+class CubePlacement : public ::testing::TestWithParam<Vector3d> {};
+
+// A 5 cm cube alone on the table, seen from above: a top-down grasp across a 5 cm side near the box
+// centre, width within 5 mm of 5 cm, q > 0.7. Placements: the workspace centre (faces 1.25 mm from
+// voxel centres, the hardest case for the 7.5 mm grid) and an arbitrary offset.
+TEST_P(CubePlacement, TopDownGraspAcrossTheCubeNearItsCentre) {
+  const Vector3d xy = GetParam();
+  const Aabb cube = box_on_table(xy.x(), xy.y(), Vector3d(0.05, 0.05, 0.05));
+  const auto tsdf = integrate(BoxScene{{cube}}, top_views());
+  AntipodalDetector det;
+  const auto grasps = det.detect(tsdf);
+  ASSERT_FALSE(grasps.empty());
+  bool found = false;
+  for (const Grasp& g : grasps) {
+    const Vector3d p = g.position();
+    const bool across_side = std::abs(g.closing().x()) > std::cos(deg_to_rad(15)) ||
+                             std::abs(g.closing().y()) > std::cos(deg_to_rad(15));
+    if (is_top_down(g) && across_side && (p.head<2>() - xy.head<2>()).norm() < 2 * voxel() &&
+        p.z() > 0.0 && p.z() < 0.05 && std::abs(g.width - 0.05) < 0.005 && g.quality > 0.7)
+      found = true;
+  }
+  EXPECT_TRUE(found) << "best: q " << grasps[0].quality << " w " << grasps[0].width << " at "
+                     << grasps[0].position().transpose();
+}
+
+INSTANTIATE_TEST_SUITE_P(Placements, CubePlacement,
+                         ::testing::Values(Vector3d(0.5, 0.0, 0.0), Vector3d(0.4625, 0.0335, 0.0)));
+
+TEST(AntipodalDetector, OutputIsSortedValidAndSuppressed) {
+  AntipodalDetector det;
+  const auto grasps = det.detect(cube_map());
+  ASSERT_GE(grasps.size(), 2u);
+  const HandModel hand;
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    const Grasp& g = grasps[i];
+    EXPECT_TRUE(is_valid_pose(g.pose, 1e-9));
+    EXPECT_GT(g.quality, 0.0);
+    EXPECT_LE(g.quality, 1.0);
+    EXPECT_GT(g.width, det.options().min_width);
+    EXPECT_LT(g.width, hand.max_width - det.options().width_margin);
+    if (i > 0) {
+      EXPECT_GE(grasps[i - 1].quality, g.quality);
+    }
+    for (std::size_t j = 0; j < i; ++j)  // non-maximum suppression within 2 voxels
+      EXPECT_GT((grasps[j].position() - g.position()).norm(), 2 * voxel());
+  }
+  EXPECT_EQ(det.last_stats().accepted, grasps.size());
+  EXPECT_GT(det.last_stats().candidates, det.last_stats().scored);
+}
+
+TEST(AntipodalDetector, DetectionIsDeterministic) {
+  AntipodalDetector a, b;
+  const auto g1 = a.detect(cube_map());
+  const auto g2 = b.detect(cube_map());
+  const auto g3 = a.detect(cube_map());
+  ASSERT_EQ(g1.size(), g2.size());
+  ASSERT_EQ(g1.size(), g3.size());
+  for (std::size_t i = 0; i < g1.size(); ++i) {
+    EXPECT_TRUE(g1[i].pose.matrix() == g2[i].pose.matrix());
+    EXPECT_EQ(g1[i].quality, g2[i].quality);
+    EXPECT_EQ(g1[i].width, g3[i].width);
+  }
+}
+
+TEST(AntipodalDetector, RegistryDetectorMatchesDirectInstance) {
+  register_builtin_grasp_detectors();
+  auto det = make_grasp_detector("antipodal", config().grasp);
+  AntipodalDetector direct(config().grasp);
+  const auto a = det->detect(cube_map());
+  const auto b = direct.detect(cube_map());
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].quality, b[i].quality);
+}
+
+// A 5 x 10 cm box: every grasp closes across the 5 cm side (x), none across the 10 cm side.
+TEST(AntipodalDetector, GraspsOnlyAcrossTheNarrowSideOfALongBox) {
+  const auto tsdf =
+      integrate(BoxScene{{box_on_table(0.5, 0.0, Vector3d(0.05, 0.10, 0.05))}}, top_views());
+  AntipodalDetector det;
+  const auto grasps = det.detect(tsdf);
+  ASSERT_FALSE(grasps.empty());
+  for (const Grasp& g : grasps) {
+    EXPECT_GT(std::abs(g.closing().x()), std::cos(deg_to_rad(25)))
+        << "closing " << g.closing().transpose();
+    EXPECT_LT(g.width, 0.06);
+  }
+}
+
+// Every side of a 9 x 9 x 5 cm box exceeds the 8 cm stroke except the height, and closing across
+// the height puts a finger into the table: no grasp at all.
+TEST(AntipodalDetector, NoGraspOnABoxWiderThanTheStroke) {
+  const auto tsdf =
+      integrate(BoxScene{{box_on_table(0.5, 0.0, Vector3d(0.09, 0.09, 0.05))}}, top_views());
+  AntipodalDetector det;
+  EXPECT_TRUE(det.detect(tsdf).empty());
+}
+
+TEST(AntipodalDetector, EvaluateReportsTheContactsOfAnAlignedGrasp) {
+  AntipodalDetector det;
+  const GraspEvaluation e =
+      det.evaluate(cube_map(), top_down_pose(Vector3d(0.505, 0.0, 0.03), Vector3d(1, 0, 0)));
+  ASSERT_TRUE(e.accepted()) << to_string(e.rejection);
+  // Re-centred between the contacts, which lie on the cube's x faces.
+  EXPECT_NEAR(e.grasp.position().x(), 0.5, 0.004);
+  EXPECT_NEAR(e.contacts[0].x(), 0.475, 0.005);
+  EXPECT_NEAR(e.contacts[1].x(), 0.525, 0.005);
+  EXPECT_LT(e.normals[0].x(), -0.9);
+  EXPECT_GT(e.normals[1].x(), 0.9);
+  EXPECT_GT(e.terms.antipodal, 0.5);
+  EXPECT_DOUBLE_EQ(e.terms.width, 1.0);
+  EXPECT_GT(e.grasp.quality, 0.7);
+}
+
+TEST(AntipodalDetector, GraspIntoTheTableIsRejected) {
+  AntipodalDetector det;
+  // TCP 5 mm above the table: the finger tips (9.5 mm beyond the TCP) would be in it.
+  const GraspEvaluation low =
+      det.evaluate(cube_map(), top_down_pose(Vector3d(0.5, 0.0, 0.005), Vector3d(1, 0, 0)));
+  EXPECT_EQ(low.rejection, GraspRejection::kTable);
+  // A side grasp whose palm (6 cm tall) reaches below the table.
+  const GraspEvaluation side = det.evaluate(
+      cube_map(), grasp_pose(Vector3d(0.5, 0.0, 0.02), Vector3d(1, 0, 0), Vector3d(0, 1, 0)));
+  EXPECT_EQ(side.rejection, GraspRejection::kTable);
+  // Control: the same top-down grasp higher up is fine.
+  EXPECT_TRUE(det.evaluate(cube_map(), top_down_pose(Vector3d(0.5, 0.0, 0.03), Vector3d(1, 0, 0)))
+                  .accepted());
+}
+
+TEST(AntipodalDetector, GraspWithAFingerInUnobservedSpaceIsRejected) {
+  const BoxScene scene{{box_on_table(0.5, 0.0, Vector3d(0.05, 0.05, 0.05))}};
+  // One view from the robot side: the table behind the cube (+x) is in its shadow.
+  const auto one_view = integrate(scene, {view(180, 40)});
+  const Pose across_x = top_down_pose(Vector3d(0.5, 0.0, 0.03), Vector3d(1, 0, 0));
+  AntipodalDetector det;
+  EXPECT_EQ(det.evaluate(one_view, across_x).rejection, GraspRejection::kUnobserved);
+  // The detector returns no grasp with a finger in the shadow either.
+  for (const Grasp& g : det.detect(one_view))
+    for (int side = -1; side <= 1; side += 2) {
+      const Vector3d finger = g.position() + side * 0.045 * g.closing();
+      EXPECT_FALSE(finger.x() > 0.53 && std::abs(finger.y()) < 0.02 && finger.z() < 0.05)
+          << "finger in the shadow at " << finger.transpose();
+    }
+  // Once the shadow has been observed the same grasp is accepted.
+  auto views = top_views();
+  views.push_back(view(180, 40));
+  EXPECT_TRUE(det.evaluate(integrate(scene, views), across_x).accepted());
+}
+
+TEST(AntipodalDetector, GraspBetweenTwoCloseBoxesCollides) {
+  // Two cubes 2 cm apart along x: an open finger (4 cm from the centre) lands in the neighbour.
+  const BoxScene scene{{box_on_table(0.47, 0.0, Vector3d(0.04, 0.04, 0.05)),
+                        box_on_table(0.53, 0.0, Vector3d(0.04, 0.04, 0.05))}};
+  const auto tsdf = integrate(scene, top_views());
+  AntipodalDetector det;
+  const GraspEvaluation e =
+      det.evaluate(tsdf, top_down_pose(Vector3d(0.47, 0.0, 0.03), Vector3d(1, 0, 0)));
+  EXPECT_TRUE(e.rejection == GraspRejection::kCollision || e.rejection == GraspRejection::kGap)
+      << to_string(e.rejection);
+  // Closing along y, away from the neighbour, works.
+  EXPECT_TRUE(
+      det.evaluate(tsdf, top_down_pose(Vector3d(0.47, 0.0, 0.03), Vector3d(0, 1, 0))).accepted());
+}
+
+TEST(AntipodalDetector, RejectsPosesOutsideMaterialAndInvalidPoses) {
+  AntipodalDetector det;
+  EXPECT_EQ(det.evaluate(cube_map(), top_down_pose(Vector3d(0.6, 0.1, 0.03), Vector3d(1, 0, 0)))
+                .rejection,
+            GraspRejection::kNoContact);
+  Pose bad = Pose::Identity();
+  bad.linear()(0, 0) = 2.0;
+  EXPECT_THROW(det.evaluate(cube_map(), bad), InputError);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Semantic grasp filter (eq. 6).
+
+Grasp grasp_at(const Vector3d& p, double q) {
+  return Grasp{top_down_pose(p, Vector3d(1, 0, 0)), 0.05, q};
+}
+
+TEST(GraspFilter, KeepsQualityAboveThresholdInsideTheBox) {
+  const GraspFilter filter(0.7);
+  const Aabb box(Vector3d(0, 0, 0), Vector3d(1, 1, 1));
+  const std::vector<Grasp> grasps{grasp_at({0.5, 0.5, 0.5}, 0.8), grasp_at({0.5, 0.5, 0.5}, 0.7),
+                                  grasp_at({1.5, 0.5, 0.5}, 0.95), grasp_at({1.0, 1.0, 1.0}, 0.9),
+                                  grasp_at({0.2, 0.2, 0.2}, 0.75)};
+  const auto kept = filter.filter(grasps, box);
+  ASSERT_EQ(kept.size(),
+            3u);  // q = 0.7 is not > tau_q; (1.5, ..) is outside; (1, 1, 1) is on a face
+  EXPECT_DOUBLE_EQ(kept[0].quality, 0.9);
+  EXPECT_DOUBLE_EQ(kept[1].quality, 0.8);
+  EXPECT_DOUBLE_EQ(kept[2].quality, 0.75);
+  const auto best = filter.best(grasps, box);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_DOUBLE_EQ(best->quality, 0.9);
+}
+
+TEST(GraspFilter, EmptyBoxKeepsNothingAndThresholdIsValidated) {
+  const GraspFilter filter(0.5);
+  const std::vector<Grasp> grasps{grasp_at({0.5, 0.0, 0.05}, 0.9)};
+  EXPECT_TRUE(filter.filter(grasps, target_region(config().grid(), VoxelBox())).empty());
+  EXPECT_FALSE(filter.best(grasps, Aabb()).has_value());
+  EXPECT_THROW(GraspFilter(1.5), ConfigError);
+  EXPECT_THROW(GraspFilter(-0.1), ConfigError);
+  EXPECT_DOUBLE_EQ(GraspFilter(config().grasp).quality_threshold(), 0.7);
+}
+
+TEST(GraspFilter, TargetRegionIsTheWorldBoxOfBt) {
+  const GridSpec grid = config().grid();
+  VoxelBox b;
+  b.extend(VoxelIndex(10, 20, 7));
+  b.extend(VoxelIndex(12, 21, 9));
+  const Aabb r = target_region(grid, b);
+  EXPECT_TRUE(
+      r.min.isApprox(grid.voxel_center(VoxelIndex(10, 20, 7)) - Vector3d::Constant(0.5 * voxel())));
+  EXPECT_TRUE(
+      r.max.isApprox(grid.voxel_center(VoxelIndex(12, 21, 9)) + Vector3d::Constant(0.5 * voxel())));
+}
+
+// A target next to an occluder: the detector finds grasps on both; the filter keeps only the
+// target's.
+TEST(GraspFilter, KeepsOnlyGraspsOnTheTargetNextToAnOccluder) {
+  const Aabb target = box_on_table(0.46, 0.05, Vector3d(0.05, 0.05, 0.05));
+  const Aabb occluder = box_on_table(0.54, -0.03, Vector3d(0.05, 0.05, 0.08));
+  const auto tsdf = integrate(BoxScene{{target, occluder}}, top_views());
+  AntipodalDetector det;
+  const auto grasps = det.detect(tsdf);
+  auto on = [](const Aabb& b, const Grasp& g) { return b.contains(g.position()); };
+  int on_target = 0, on_occluder = 0;
+  for (const Grasp& g : grasps) {
+    on_target += on(target, g);
+    on_occluder += on(occluder, g);
+  }
+  ASSERT_GT(on_target, 0);
+  ASSERT_GT(on_occluder, 0);  // otherwise the filter would have nothing to remove
+
+  // B_t: the voxels overlapping the target (what the semantic grid labels from its surface).
+  const GridSpec grid = tsdf.grid();
+  VoxelBox b_t;
+  b_t.extend(grid.voxel_of(target.min + Vector3d::Constant(1e-6)));
+  b_t.extend(grid.voxel_of(target.max - Vector3d::Constant(1e-6)));
+  const Aabb region = target_region(grid, b_t);
+  const GraspFilter filter(0.0);
+  const auto kept = filter.filter(grasps, region);
+  ASSERT_FALSE(kept.empty());
+  for (const Grasp& g : kept) {
+    EXPECT_TRUE(region.contains(g.position()));
+    EXPECT_FALSE(on(occluder, g));
+  }
+  EXPECT_EQ(filter.best(grasps, region)->quality, kept.front().quality);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Stability window.
+
+const Vector3d kA(0.50, 0.00, 0.03);
+const Vector3d kB(0.55, 0.05, 0.03);  // far from A
+
+TEST(StabilityWindow, WindowOfOneExecutesAtOnce) {
+  StabilityWindow w(1, 2 * voxel());
+  EXPECT_FALSE(w.ready());
+  EXPECT_TRUE(w.update({grasp_at(kA, 0.9)}));
+  EXPECT_EQ(w.support(), 1);
+  ASSERT_TRUE(w.candidate().has_value());
+  EXPECT_TRUE(w.candidate()->position().isApprox(kA));
+}
+
+TEST(StabilityWindow, WindowOfFiveNeedsFiveSupportingViews) {
+  StabilityWindow w(5, 2 * voxel());
+  for (int i = 0; i < 4; ++i) {
+    // Small jitter below the radius still supports.
+    EXPECT_FALSE(w.update({grasp_at(kA + Vector3d(0.003 * (i % 2), 0.0, 0.0), 0.8)}));
+    EXPECT_EQ(w.support(), i + 1);
+  }
+  EXPECT_TRUE(w.update({grasp_at(kA, 0.8)}));
+  EXPECT_EQ(w.support(), 5);
+  EXPECT_EQ(w.views(), 5);
+}
+
+TEST(StabilityWindow, JumpInPositionResets) {
+  StabilityWindow w(5, 2 * voxel());
+  for (int i = 0; i < 3; ++i) w.update({grasp_at(kA, 0.8)});
+  EXPECT_EQ(w.support(), 3);
+  EXPECT_FALSE(w.update({grasp_at(kB, 0.9)}));
+  EXPECT_EQ(w.support(), 1);
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(w.update({grasp_at(kB, 0.9)}));
+  EXPECT_TRUE(w.update({grasp_at(kB, 0.9)}));  // the fifth view at B
+}
+
+TEST(StabilityWindow, RadiusIsTheSupportBoundary) {
+  StabilityWindow w(2, 0.015);
+  w.update({grasp_at(kA, 0.8)});
+  EXPECT_FALSE(w.update({grasp_at(kA + Vector3d(0.0151, 0, 0), 0.8)}));
+  EXPECT_TRUE(w.update({grasp_at(kA + Vector3d(0.0151 + 0.0149, 0, 0), 0.8)}));
+}
+
+TEST(StabilityWindow, AnyValidGraspOfAViewSupportsNotOnlyItsBest) {
+  StabilityWindow w(3, 2 * voxel());
+  w.update({grasp_at(kB, 0.95), grasp_at(kA, 0.75)});  // best at B, A also valid
+  w.update({grasp_at(kB, 0.95), grasp_at(kA, 0.75)});
+  EXPECT_TRUE(w.update({grasp_at(kA, 0.9)}));  // A was valid in all three views
+  EXPECT_TRUE(w.candidate()->position().isApprox(kA));
+}
+
+TEST(StabilityWindow, ViewWithoutGraspBreaksConsecutiveSupport) {
+  StabilityWindow w(3, 2 * voxel());
+  w.update({grasp_at(kA, 0.8)});
+  w.update({grasp_at(kA, 0.8)});
+  EXPECT_FALSE(w.update({}));
+  EXPECT_FALSE(w.candidate().has_value());
+  EXPECT_EQ(w.support(), 0);
+  EXPECT_FALSE(w.update({grasp_at(kA, 0.8)}));
+  EXPECT_EQ(w.support(), 1);
+}
+
+TEST(StabilityWindow, NonConsecutiveCountsEverySupportingView) {
+  StabilityWindow w(3, 2 * voxel(), /*consecutive=*/false);
+  w.update({grasp_at(kA, 0.8)});
+  w.update({});
+  w.update({grasp_at(kB, 0.8)});
+  EXPECT_FALSE(w.update({grasp_at(kA, 0.8)}));
+  EXPECT_EQ(w.support(), 2);
+  EXPECT_TRUE(w.update({grasp_at(kA, 0.8)}));
+  w.reset();
+  EXPECT_EQ(w.views(), 0);
+  EXPECT_FALSE(w.ready());
+}
+
+TEST(StabilityWindow, ConfigConstructionAndValidation) {
+  GraspConfig cfg;
+  const StabilityWindow w(cfg, voxel());
+  EXPECT_EQ(w.window(), 5);
+  EXPECT_DOUBLE_EQ(w.radius(), 2.0 * voxel());
+  EXPECT_TRUE(w.consecutive());
+  EXPECT_THROW(StabilityWindow(0, 0.01), ConfigError);
+  EXPECT_THROW(StabilityWindow(3, -1.0), ConfigError);
+  EXPECT_THROW(StabilityWindow(3, std::nan("")), ConfigError);
+}
+
+}  // namespace
+}  // namespace nbvgrasp::grasp
