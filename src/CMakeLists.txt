@@ -2,6 +2,7 @@
 add_subdirectory(core)
 add_subdirectory(robot)
 add_subdirectory(perception)
+add_subdirectory(planning)
 add_subdirectory(grasp)
 add_subdirectory(eval)
 add_subdirectory(calib)

@@ -27,3 +27,4 @@ nbvgrasp_add_test(simbody_contact_test SOURCES simbody_contact_test.cpp LIBS nbv
 nbvgrasp_add_test(robot_test SOURCES robot_test.cpp LIBS nbvgrasp_robot)
 nbvgrasp_add_test(sim_renderer_test SOURCES sim_renderer_test.cpp LIBS nbvgrasp_sim Threads::Threads)
 nbvgrasp_add_test(grasp_test SOURCES grasp_test.cpp LIBS nbvgrasp_grasp)
+nbvgrasp_add_test(planning_test SOURCES planning_test.cpp LIBS nbvgrasp_planning nbvgrasp_robot)

@@ -1,0 +1,108 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "nbvgrasp/core/camera.hpp"
+#include "nbvgrasp/core/geometry.hpp"
+#include "nbvgrasp/core/voxel_grid.hpp"
+#include "nbvgrasp/planning/voxel_ray_caster.hpp"
+
+namespace nbvgrasp {
+struct Config;
+}
+namespace nbvgrasp::perception {
+class TsdfVolume;
+}
+
+namespace nbvgrasp::planning {
+
+struct InformationGainOptions {
+  int ray_stride_px = 0;           ///< 0 = about one ray per voxel at working_distance
+  double working_distance = 0.45;  ///< R_s, for the automatic stride
+  bool count_unobserved = false;   ///< also count unobserved voxels (off: paper, active_grasp)
+
+  /// planner.ray_stride_px, planner.hemisphere_radius, planner.count_unobserved.
+  static InformationGainOptions from_config(const Config& config);
+};
+
+/// R(xi) of one view: the voxels its rays reach before the stop rule ends them, each once, in the
+/// order first reached. This is the sensor-model half of the split of mav_active_3d_planning: any
+/// number of gains can be scored from one cast.
+struct VisibleSet {
+  std::vector<std::uint32_t> voxels;  ///< linear indices (GridSpec::linear)
+  std::int64_t voxel_steps = 0;       ///< voxels traversed by all rays (with repeats)
+  int rays = 0;                       ///< rays cast (rays missing the grid included)
+};
+
+/// Gains of one view (eq. 2-4).
+struct ViewGain {
+  std::int64_t counted = 0;         ///< sum over R(xi) of the indicator (rear side [or unobserved])
+  std::int64_t counted_in_box = 0;  ///< the same restricted to the box
+  double geometric = 0.0;           ///< G_g = counted / |W|
+  double semantic = 0.0;            ///< G_s = counted_in_box / |B|, 0 for an empty box
+  double combined = 0.0;            ///< G = (1 - alpha) G_g + alpha G_s
+};
+
+/// All candidates of one decision.
+struct GainResult {
+  std::vector<ViewGain> gains;  ///< per candidate, in the order given
+  int best = -1;                ///< argmax of `combined` (eq. 5), lowest index on ties; -1 if none
+  std::int64_t voxel_steps = 0;
+  std::int64_t rays = 0;
+};
+
+/// Rear-side information gain of candidate views on a TSDF map (paper section 2.2, DESIGN section
+/// 4).
+///
+/// Sensor model: rays from the camera centre through the subsampled pixel grid, exact voxel
+/// traversal clipped to W. Every voxel a ray reaches joins R(xi) (once per view, a bitset), until
+/// the ray crosses an observed front surface: it stops at the first voxel v_k with
+/// observed(v_k), tsdf(v_k) < 0, observed(v_{k-1}) and tsdf(v_{k-1}) >= 0 (approaching a surface
+/// that some earlier view has seen from this side); v_k and everything behind it stay out of R(xi).
+/// It also ends where it leaves the grid. Rear-side voxels reached from behind (from unobserved
+/// space, or from inside the negative band) are in R(xi): this view would see them.
+///
+/// Evaluator: counted = |{v in R(xi): observed(v) and tsdf(v) < 0}| (plus unobserved voxels when
+/// count_unobserved), G_g = counted / |W| (|W| = all grid voxels), G_s = counted inside the box /
+/// |box| (0 when the box is empty), G = (1 - alpha) G_g + alpha G_s.
+///
+/// Not thread safe (scratch buffers); use one instance per thread.
+class InformationGain {
+ public:
+  InformationGain(const GridSpec& grid, const PinholeIntrinsics& K,
+                  InformationGainOptions options = InformationGainOptions());
+
+  const VoxelRayCaster& caster() const { return caster_; }
+  const InformationGainOptions& options() const { return options_; }
+
+  /// Prepares the per-voxel states of `tsdf` (whose grid must equal this one's; InputError
+  /// otherwise). visible_set() and evaluate() then use them until the next call.
+  void set_map(const perception::TsdfVolume& tsdf);
+
+  /// Sensor model on the current map.
+  VisibleSet visible_set(const Pose& T_world_camera);
+  /// Evaluator on the current map.
+  ViewGain evaluate(const VisibleSet& visible, const VoxelBox& box, double alpha) const;
+
+  /// set_map, then visible_set + evaluate for each view, and the argmax.
+  GainResult evaluate_views(const perception::TsdfVolume& tsdf, const std::vector<Pose>& views,
+                            const VoxelBox& box, double alpha);
+
+ private:
+  // Per-voxel state: kUnobserved, kPositive (tsdf >= 0), kNegative (tsdf < 0).
+  enum : std::uint8_t { kUnobserved = 0, kPositive = 1, kNegative = 2 };
+
+  GridSpec grid_;
+  PinholeIntrinsics K_;
+  InformationGainOptions options_;
+  VoxelRayCaster caster_;
+  std::vector<std::uint8_t> state_;
+  std::vector<std::uint64_t> seen_;  // bitset over voxels, cleared per view
+  bool has_map_ = false;
+};
+
+/// Argmax with the lowest index on ties; -1 for an empty list.
+int argmax_combined(const std::vector<ViewGain>& gains);
+
+}  // namespace nbvgrasp::planning
