@@ -116,7 +116,7 @@ TEST(GroundTruth, AcceleratedTraversalEqualsBruteForceOnYcbMesh) {
     const double sd =
         std::min(std::clamp(query.signed_distance(q), -band, band), std::clamp(p.z(), -band, band));
     worst = std::max(worst, std::abs(gt.sdf(v) - sd));
-    const std::int32_t expected = in_mug ? 1 : (p.z() < 0.0 ? kTableLabel : 0);
+    const std::int32_t expected = in_mug ? 1 : (p.z() < 0.0 ? kTableVoxelLabel : 0);
     if (gt.label(v) != expected) ++label_mismatches;
   }
   EXPECT_LT(worst, 1e-6);
@@ -134,7 +134,7 @@ TEST(GroundTruth, LabelsObjectsTableAndFreeSpace) {
   const GroundTruthVolume gt = compute_ground_truth(scene, grid);
   EXPECT_EQ(gt.label(grid.voxel_of(Eigen::Vector3d(0.45, -0.05, 0.03))), 1);
   EXPECT_EQ(gt.label(grid.voxel_of(Eigen::Vector3d(0.56, 0.06, 0.03))), 2);
-  EXPECT_EQ(gt.label(grid.voxel_of(Eigen::Vector3d(0.5, 0.1, -0.02))), kTableLabel);
+  EXPECT_EQ(gt.label(grid.voxel_of(Eigen::Vector3d(0.5, 0.1, -0.02))), kTableVoxelLabel);
   EXPECT_EQ(gt.label(grid.voxel_of(Eigen::Vector3d(0.6, -0.1, 0.1))), 0);
   EXPECT_FALSE(gt.occupied(grid.voxel_of(Eigen::Vector3d(0.6, -0.1, 0.1))));
   EXPECT_TRUE(gt.occupied(grid.voxel_of(Eigen::Vector3d(0.5, 0.1, -0.02))));
@@ -149,7 +149,7 @@ TEST(GroundTruth, TableVoxelsAbsentWithoutTable) {
   Ta.translation() = Eigen::Vector3d(0.5, 0.0, 0.03);
   const GridSpec grid(Eigen::Vector3d(0.35, -0.15, -0.05), 0.3, 20);
   const GroundTruthVolume gt = compute_ground_truth(SceneGeometry({{&a, Ta}}, false), grid);
-  EXPECT_EQ(std::count(gt.labels().begin(), gt.labels().end(), kTableLabel), 0);
+  EXPECT_EQ(std::count(gt.labels().begin(), gt.labels().end(), kTableVoxelLabel), 0);
   EXPECT_EQ(gt.label(grid.voxel_of(Eigen::Vector3d(0.4, 0.1, -0.04))), 0);
 }
 

@@ -4,5 +4,6 @@ nbvgrasp_add_module(eval
     mesh_preparation.cpp
     ground_truth.cpp
     visibility.cpp
-  DEPS nbvgrasp_core
+    reconstruction_metrics.cpp
+  DEPS nbvgrasp_core nbvgrasp_perception
   PRIVATE_DEPS CGAL::CGAL nlohmann_json::nlohmann_json)

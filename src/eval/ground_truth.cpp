@@ -14,6 +14,7 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Side_of_triangle_mesh.h>
 #include <CGAL/Surface_mesh.h>
+#include <CGAL/boost/graph/helpers.h>
 
 #include "nbvgrasp/core/errors.hpp"
 
@@ -191,19 +192,26 @@ struct MeshQuery::Impl {
 
 MeshQuery::MeshQuery(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()), mesh_(mesh) {
   if (mesh.empty()) throw InputError("MeshQuery: the mesh has no faces");
-  const MeshTopology topo = analyze_topology(mesh);
-  if (topo.invalid_indices > 0 || topo.nonfinite_vertices > 0 || !topo.closed())
-    throw InputError("MeshQuery: the mesh must be a closed triangle mesh (" + topo.describe() +
-                     ")");
+  const int nv = static_cast<int>(mesh.vertices.size());
+  for (const auto& v : mesh.vertices)
+    if (!v.allFinite()) throw InputError("MeshQuery: the mesh has a non-finite vertex");
+  for (const auto& f : mesh.faces)
+    if (f[0] < 0 || f[1] < 0 || f[2] < 0 || f[0] >= nv || f[1] >= nv || f[2] >= nv)
+      throw InputError("MeshQuery: a face index is outside the vertex array");
   bounds_ = mesh.bounds();
   std::vector<Surface::Vertex_index> vids;
   vids.reserve(mesh.vertices.size());
+  impl_->surface.reserve(mesh.vertices.size(), 3 * mesh.faces.size() / 2, mesh.faces.size());
   for (const auto& v : mesh.vertices) vids.push_back(impl_->surface.add_vertex(to_cgal(v)));
   for (const auto& f : mesh.faces) {
     const auto face = impl_->surface.add_face(vids[f[0]], vids[f[1]], vids[f[2]]);
     if (face == Surface::null_face())
-      throw InputError("MeshQuery: the mesh is not an oriented 2-manifold (face rejected)");
+      throw InputError(
+          "MeshQuery: the mesh is not a consistently oriented 2-manifold (a face was rejected)");
   }
+  // The inside test counts ray crossings: it needs a closed surface.
+  if (!CGAL::is_closed(impl_->surface))
+    throw InputError("MeshQuery: the mesh must be closed (it has boundary edges)");
   impl_->tree = std::make_unique<Tree>(faces(impl_->surface).first, faces(impl_->surface).second,
                                        impl_->surface);
   impl_->tree->build();
@@ -360,7 +368,7 @@ GroundTruthVolume compute_ground_truth(const SceneGeometry& scene, const GridSpe
     for (std::size_t i = 0; i < grid.voxel_count(); ++i) {
       const double z = grid.voxel_center(grid.unlinear(i)).z() - scene.table_height();
       gt.sdf_[i] = static_cast<float>(std::clamp(z, -band, band));
-      if (z < 0.0) gt.labels_[i] = kTableLabel;
+      if (z < 0.0) gt.labels_[i] = kTableVoxelLabel;
     }
   }
   // Deepest object signed distance seen so far per voxel, to label interpenetrating objects.

@@ -113,9 +113,10 @@ class SceneGeometry {
   double table_height_ = 0.0;
 };
 
-/// Voxel label of the table (voxel centre below the table top and in no object). Objects are 1 +
-/// index, free space is 0.
-constexpr std::int32_t kTableLabel = -1;
+/// Ground-truth voxel label of the table (voxel centre below the table top and in no object).
+/// Objects are 1 + index, free space is 0. (The renderer's instance images use another numbering:
+/// perception::kTableLabel = 1, objects from 2.)
+constexpr std::int32_t kTableVoxelLabel = -1;
 
 struct GroundTruthOptions {
   /// The signed distance is exact within this band and clamped to +-band beyond it (m). It must be
@@ -129,8 +130,8 @@ struct GroundTruthOptions {
 ///
 /// Conventions (docs/EVALUATION.md):
 /// - label(v): 0 free, 1 + i when the centre is inside object i (the deepest one if objects
-///   interpenetrate), kTableLabel when below the table top and in no object. occupied(v) = label !=
-///   0.
+///   interpenetrate), kTableVoxelLabel when below the table top and in no object. occupied(v) =
+///   label != 0.
 /// - sdf(v): signed distance in metres to the nearest surface of the union of the objects and the
 /// table,
 ///   NEGATIVE INSIDE, clamped to [-band, band]. The TSDF stores the opposite-looking convention
