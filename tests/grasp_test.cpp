@@ -371,6 +371,64 @@ TEST(AntipodalDetector, GraspBetweenTwoCloseBoxesCollides) {
       det.evaluate(tsdf, top_down_pose(Vector3d(0.47, 0.0, 0.03), Vector3d(0, 1, 0))).accepted());
 }
 
+// Ground truth check of every grasp in a cluttered scene of YCB-sized boxes: the open hand (palm,
+// camera, fingers at full opening, swept back to the pregrasp) is clear of the true boxes and the
+// table (2 mm tolerance for the 7.5 mm map), the TCP lies inside exactly one box, and the reported
+// width matches that box's extent along the closing line within 2 voxels: oblique views write
+// negative values into the voxels just outside a face that lie within the truncation distance
+// behind the top edge, which fattens objects by up to a voxel per side in the map (measured up to
+// 12 mm in width here).
+TEST(AntipodalDetector, GraspsAreCollisionFreeAgainstGroundTruthClutter) {
+  const BoxScene scene{
+      {box_on_table(0.44, -0.06, Vector3d(0.05, 0.09, 0.17)),   // sugar box
+       box_on_table(0.55, 0.02, Vector3d(0.065, 0.065, 0.10)),  // can-sized
+       box_on_table(0.45, 0.07, Vector3d(0.06, 0.06, 0.05)),    // lemon-sized
+       box_on_table(0.58, -0.09, Vector3d(0.035, 0.11, 0.09)),  // pudding box on its side
+       box_on_table(0.60, 0.10, Vector3d(0.04, 0.04, 0.04))}};
+  const auto tsdf = integrate(scene, top_views());
+  AntipodalDetector det;
+  const auto grasps = det.detect(tsdf);
+  ASSERT_GE(grasps.size(), 5u);
+  const HandModel& hand = det.options().hand;
+  const double tol = 0.002;
+  auto penetrates = [&](const Vector3d& p) {
+    if (p.z() < -tol) return true;
+    for (const Aabb& b : scene.boxes)
+      if ((p.array() > b.min.array() + tol).all() && (p.array() < b.max.array() - tol).all())
+        return true;
+    return false;
+  };
+  for (const Grasp& g : grasps) {
+    std::vector<Aabb> parts = hand.parts(hand.max_width);
+    for (Aabb& part : parts) part.min.z() -= det.options().approach_sweep;
+    for (const Aabb& part : parts) {
+      const Vector3d e = part.extents();
+      const int nx = static_cast<int>(e.x() / 0.002) + 2, ny = static_cast<int>(e.y() / 0.002) + 2,
+                nz = static_cast<int>(e.z() / 0.002) + 2;
+      bool hit = false;
+      for (int i = 0; i < nx && !hit; ++i)
+        for (int j = 0; j < ny && !hit; ++j)
+          for (int k = 0; k < nz && !hit; ++k) {
+            const Vector3d local = part.min + Vector3d(e.x() * i / (nx - 1), e.y() * j / (ny - 1),
+                                                       e.z() * k / (nz - 1));
+            hit = penetrates(g.pose * local);
+          }
+      EXPECT_FALSE(hit) << "hand part [" << part.min.transpose() << "]..[" << part.max.transpose()
+                        << "] hits the scene for the grasp at " << g.position().transpose() << " q "
+                        << g.quality;
+    }
+    int inside = 0;
+    for (const Aabb& b : scene.boxes) {
+      if (!b.contains(g.position())) continue;
+      ++inside;
+      double t0, t1;
+      ASSERT_TRUE(b.intersect_ray(g.position(), g.closing(), &t0, &t1));
+      EXPECT_NEAR(t1 - t0, g.width, 2 * voxel()) << "grasp at " << g.position().transpose();
+    }
+    EXPECT_EQ(inside, 1) << "grasp at " << g.position().transpose();
+  }
+}
+
 TEST(AntipodalDetector, RejectsPosesOutsideMaterialAndInvalidPoses) {
   AntipodalDetector det;
   EXPECT_EQ(det.evaluate(cube_map(), top_down_pose(Vector3d(0.6, 0.1, 0.03), Vector3d(1, 0, 0)))
