@@ -16,6 +16,12 @@ namespace {
 constexpr int kSubpixelBits = 8;
 constexpr double kSubpixel = 1 << kSubpixelBits;
 constexpr double kGuardPx = 4096.0;
+// Bounding boxes at least this wide are filled by per-row spans instead of per-pixel edge tests (both
+// cover exactly the same pixels; the knob exists to check that).
+#ifndef NBVGRASP_RASTER_SPAN_MIN_WIDTH
+#define NBVGRASP_RASTER_SPAN_MIN_WIDTH 8
+#endif
+constexpr int kSpanMinWidth = NBVGRASP_RASTER_SPAN_MIN_WIDTH;
 
 // Vertex classification bits against the clip volume (near plane + guard band) and the far plane.
 constexpr std::uint8_t kOutNear = 1, kOutLeft = 2, kOutRight = 4, kOutTop = 8, kOutBottom = 16, kBeyondFar = 32;
@@ -31,7 +37,7 @@ struct Target {
   float inv_near;
   float* inv_depth;           // 1 / z of the nearest hit so far; initialised to 1 / far
   std::uint16_t* label;
-  std::uint32_t* face_id;     // global face index + 1 (only when shading)
+  Rgb* rgb;                   // flat-shaded colour (only when shading)
 };
 
 struct FixedVertex {
@@ -48,9 +54,9 @@ inline bool owns_edge(std::int64_t dx, std::int64_t dy) { return dy > 0 || (dy =
 
 // Rasterizes a triangle whose fixed-point vertices have positive signed area
 // (x1 - x0)(y2 - y0) - (y1 - y0)(x2 - x0) > 0 (pixel coordinates, v down).
-template <bool kWithFaceId>
+template <bool kShade>
 void raster_triangle(const Target& t, FixedVertex p0, FixedVertex p1, FixedVertex p2, const Plane& plane,
-                     std::uint16_t label, std::uint32_t face_id) {
+                     std::uint16_t label, Rgb color) {
   const std::int64_t min_x = std::min({p0.x, p1.x, p2.x}), max_x = std::max({p0.x, p1.x, p2.x});
   const std::int64_t min_y = std::min({p0.y, p1.y, p2.y}), max_y = std::max({p0.y, p1.y, p2.y});
   // Pixel centres are at integer coordinates: the covered columns are ceil(min_x) .. floor(max_x).
@@ -77,23 +83,52 @@ void raster_triangle(const Target& t, FixedVertex p0, FixedVertex p1, FixedVerte
   const std::int64_t step_u1 = -dy12 * kOne, step_v1 = dx12 * kOne;
   const std::int64_t step_u2 = -dy20 * kOne, step_v2 = dx20 * kOne;
 
+  auto write = [&](std::size_t i, float inv) {
+    if (inv > t.inv_depth[i] && inv <= t.inv_near) {
+      t.inv_depth[i] = inv;
+      t.label[i] = label;
+      if (kShade) t.rgb[i] = color;
+    }
+  };
+  if (u1 - u0 < kSpanMinWidth) {
+    // Small triangles (most of a 16k-face object): test every pixel of the bounding box.
+    for (int v = v0; v <= v1; ++v) {
+      std::int64_t w0 = row0, w1 = row1, w2 = row2;
+      const double row_inv = plane.b * v + plane.c;
+      const std::size_t row_offset = static_cast<std::size_t>(v) * t.width;
+      for (int u = u0; u <= u1; ++u) {
+        if ((w0 | w1 | w2) >= 0) write(row_offset + u, static_cast<float>(plane.a * u + row_inv));
+        w0 += step_u0;
+        w1 += step_u1;
+        w2 += step_u2;
+      }
+      row0 += step_v0;
+      row1 += step_v1;
+      row2 += step_v2;
+    }
+    return;
+  }
+  // Wide triangles: solve each edge inequality w + s k >= 0 for the covered span [lo, hi] of every row
+  // (the same pixels as the per-pixel test, without visiting the empty part of the bounding box).
+  const int last = u1 - u0;
   for (int v = v0; v <= v1; ++v) {
-    std::int64_t w0 = row0, w1 = row1, w2 = row2;
+    int lo = 0, hi = last;
+    const std::int64_t w[3] = {row0, row1, row2}, step[3] = {step_u0, step_u1, step_u2};
+    for (int e = 0; e < 3 && lo <= hi; ++e) {
+      if (step[e] > 0) {
+        if (w[e] < 0) lo = static_cast<int>(std::max<std::int64_t>(lo, (-w[e] + step[e] - 1) / step[e]));
+      } else if (step[e] < 0) {
+        if (w[e] < 0) hi = -1;
+        else hi = static_cast<int>(std::min<std::int64_t>(hi, w[e] / -step[e]));
+      } else if (w[e] < 0) {
+        hi = -1;
+      }
+    }
     const double row_inv = plane.b * v + plane.c;
     const std::size_t row_offset = static_cast<std::size_t>(v) * t.width;
-    for (int u = u0; u <= u1; ++u) {
-      if ((w0 | w1 | w2) >= 0) {
-        const float inv = static_cast<float>(plane.a * u + row_inv);
-        const std::size_t i = row_offset + u;
-        if (inv > t.inv_depth[i] && inv <= t.inv_near) {
-          t.inv_depth[i] = inv;
-          t.label[i] = label;
-          if (kWithFaceId) t.face_id[i] = face_id;
-        }
-      }
-      w0 += step_u0;
-      w1 += step_u1;
-      w2 += step_u2;
+    for (int k = lo; k <= hi; ++k) {
+      const int u = u0 + k;
+      write(row_offset + u, static_cast<float>(plane.a * u + row_inv));
     }
     row0 += step_v0;
     row1 += step_v1;
@@ -101,9 +136,12 @@ void raster_triangle(const Target& t, FixedVertex p0, FixedVertex p1, FixedVerte
   }
 }
 
-inline FixedVertex to_fixed(double u, double v) {
-  return {static_cast<std::int64_t>(std::llround(u * kSubpixel)), static_cast<std::int64_t>(std::llround(v * kSubpixel))};
+// Round half away from zero; inputs are inside the guard band, so no overflow.
+inline std::int64_t round_fixed(double x) {
+  const double s = x * kSubpixel;
+  return static_cast<std::int64_t>(s >= 0 ? s + 0.5 : s - 0.5);
 }
+inline FixedVertex to_fixed(double u, double v) { return {round_fixed(u), round_fixed(v)}; }
 
 // Clips a camera-frame polygon against the guard frustum (Sutherland-Hodgman).
 int clip_polygon(const ClipFrustum& f, Eigen::Vector3d* poly, int n) {
@@ -128,6 +166,34 @@ int clip_polygon(const ClipFrustum& f, Eigen::Vector3d* poly, int n) {
   return n;
 }
 
+inline std::uint8_t to_byte(float x) {
+  return static_cast<std::uint8_t>(std::lround(std::clamp(x, 0.0f, 1.0f) * 255.0f));
+}
+
+// Flat shading with a headlight: intensity 0.35 + 0.65 |cos| of the angle between the face normal n and the
+// viewing direction to the face centroid (n . centroid = d for a point of the face's plane).
+inline Rgb shade_face(const Eigen::Vector3f& color, const Eigen::Vector3d& n, double d, const Eigen::Vector3d& centroid) {
+  const double cosine = std::abs(d) / (n.norm() * centroid.norm());
+  const float intensity = static_cast<float>(0.35 + 0.65 * std::min(1.0, cosine));
+  return {to_byte(color.x() * intensity), to_byte(color.y() * intensity), to_byte(color.z() * intensity)};
+}
+
+// Per-thread scratch of the vertex stage, kept between calls: fresh multi-megabyte allocations per frame
+// cost more in page faults than the rasterization itself.
+struct Scratch {
+  std::vector<Eigen::Vector3f> cam;
+  std::vector<FixedVertex> fixed;
+  std::vector<std::uint8_t> outcode;
+};
+
+// Resizes an image to w x h and fills it, reusing its storage.
+template <class T>
+void reset_image(Image<T>& image, int w, int h, const T& value) {
+  image.width = w;
+  image.height = h;
+  image.data.assign(static_cast<std::size_t>(w) * h, value);
+}
+
 }  // namespace
 
 RgbdRenderer::RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog, const RendererOptions& options)
@@ -142,11 +208,6 @@ RgbdRenderer::RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog, con
     m.vertices.reserve(mesh.vertices.size());
     for (const auto& v : mesh.vertices) m.vertices.push_back(v.cast<float>());
     m.faces = mesh.faces;
-    m.normals.reserve(mesh.faces.size());
-    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-      const Eigen::Vector3d n = mesh.face_normal(f);
-      m.normals.push_back(n.allFinite() ? Eigen::Vector3f(n.cast<float>()) : Eigen::Vector3f::UnitZ());
-    }
     m.color = catalog.get(so.id).color.cast<float>();
     m.T_world_object = so.T_world_object;
     objects_.push_back(std::move(m));
@@ -159,7 +220,6 @@ RgbdRenderer::RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog, con
     table.vertices = {Eigen::Vector3f(lo.x(), lo.y(), 0), Eigen::Vector3f(hi.x(), lo.y(), 0),
                       Eigen::Vector3f(hi.x(), hi.y(), 0), Eigen::Vector3f(lo.x(), hi.y(), 0)};
     table.faces = {{0, 1, 2}, {0, 2, 3}};
-    table.normals = {Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitZ()};
     table.color = options_.table_color.cast<float>();
     table.two_sided = true;
     objects_.push_back(std::move(table));
@@ -203,6 +263,13 @@ std::size_t RgbdRenderer::num_triangles() const {
 
 RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far,
                                RenderChannels channels) const {
+  RgbdFrame frame;
+  render(T_world_camera, K, near, far, frame, channels);
+  return frame;
+}
+
+void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far,
+                          RgbdFrame& frame, RenderChannels channels) const {
   K.validate();
   if (!(std::isfinite(near) && std::isfinite(far) && near >= 1e-4 && far > near)) {
     std::ostringstream os;
@@ -212,14 +279,20 @@ RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsi
   if (!is_valid_pose(T_world_camera)) throw InputError("render: T_world_camera is not a finite rigid transform");
   const bool shade = channels == RenderChannels::kAll;
 
-  RgbdFrame frame;
   frame.intrinsics = K;
   frame.T_world_camera = T_world_camera;
-  frame.depth = DepthImage(K.width, K.height, static_cast<float>(1.0 / far));
-  frame.instance = InstanceImage(K.width, K.height, kBackgroundLabel);
-  std::vector<std::uint32_t> face_ids(shade ? frame.depth.data.size() : 0, 0);
+  reset_image(frame.depth, K.width, K.height, static_cast<float>(1.0 / far));
+  reset_image(frame.instance, K.width, K.height, kBackgroundLabel);
+  if (shade) {
+    const Rgb background{to_byte(static_cast<float>(options_.background_color.x())),
+                         to_byte(static_cast<float>(options_.background_color.y())),
+                         to_byte(static_cast<float>(options_.background_color.z()))};
+    reset_image(frame.rgb, K.width, K.height, background);
+  } else {
+    frame.rgb = RgbImage();
+  }
   Target target{K.width, K.height, static_cast<float>(1.0 / near), frame.depth.data.data(), frame.instance.data.data(),
-                face_ids.data()};
+                shade ? frame.rgb.data.data() : nullptr};
 
   const ClipFrustum frustum{(-kGuardPx - K.cx) / K.fx, (K.width - 1 + kGuardPx - K.cx) / K.fx,
                             (-kGuardPx - K.cy) / K.fy, (K.height - 1 + kGuardPx - K.cy) / K.fy, near};
@@ -229,12 +302,15 @@ RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsi
   const Eigen::Vector3d side_normals[4] = {Eigen::Vector3d(1, 0, -xl).normalized(), Eigen::Vector3d(-1, 0, xr).normalized(),
                                            Eigen::Vector3d(0, 1, -yt).normalized(), Eigen::Vector3d(0, -1, yb).normalized()};
 
-  std::vector<Eigen::Vector3f> cam(max_vertices_);
-  std::vector<FixedVertex> fixed(max_vertices_);
-  std::vector<std::uint8_t> outcode(max_vertices_);
-  std::vector<std::uint32_t> face_offset(objects_.size() + 1, 0);
-  for (std::size_t k = 0; k < objects_.size(); ++k)
-    face_offset[k + 1] = face_offset[k] + static_cast<std::uint32_t>(objects_[k].faces.size());
+  thread_local Scratch scratch;
+  if (scratch.cam.size() < max_vertices_) {
+    scratch.cam.resize(max_vertices_);
+    scratch.fixed.resize(max_vertices_);
+    scratch.outcode.resize(max_vertices_);
+  }
+  Eigen::Vector3f* cam = scratch.cam.data();
+  FixedVertex* fixed = scratch.fixed.data();
+  std::uint8_t* outcode = scratch.outcode.data();
 
   const Pose T_camera_world = T_world_camera.inverse();
   const float fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy);
@@ -285,7 +361,6 @@ RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsi
       const int i0 = face[0], i1 = face[1], i2 = face[2];
       const std::uint8_t c0 = outcode[i0], c1 = outcode[i1], c2 = outcode[i2];
       if (c0 & c1 & c2) continue;  // entirely behind near, beyond far, or outside one guard plane
-      const std::uint32_t face_id = face_offset[k] + static_cast<std::uint32_t>(f) + 1;
 
       if (!((c0 | c1 | c2) & kOutClip)) {
         // Fast path: all three vertices projected inside the guard band.
@@ -306,8 +381,12 @@ RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsi
         if (d == 0.0) continue;
         const Plane plane{n.x() * inv_fx / d, n.y() * inv_fy / d,
                           (n.z() - n.x() * K.cx * inv_fx - n.y() * K.cy * inv_fy) / d};
-        if (shade) raster_triangle<true>(target, p0, p1, p2, plane, label, face_id);
-        else raster_triangle<false>(target, p0, p1, p2, plane, label, face_id);
+        if (shade) {
+          const Eigen::Vector3d centroid = (q0 + cam[i1].cast<double>() + cam[i2].cast<double>()) / 3.0;
+          raster_triangle<true>(target, p0, p1, p2, plane, label, shade_face(m.color, n, d, centroid));
+        } else {
+          raster_triangle<false>(target, p0, p1, p2, plane, label, Rgb{});
+        }
         continue;
       }
 
@@ -319,6 +398,7 @@ RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsi
       if (d == 0.0 || (d > 0 && !m.two_sided)) continue;
       const Plane plane{n.x() * inv_fx / d, n.y() * inv_fy / d,
                         (n.z() - n.x() * K.cx * inv_fx - n.y() * K.cy * inv_fy) / d};
+      const Rgb color = shade ? shade_face(m.color, n, d, (q0 + q1 + q2) / 3.0) : Rgb{};
       Eigen::Vector3d poly[16] = {q0, q1, q2};
       const int count = clip_polygon(frustum, poly, 3);
       if (count < 3) continue;
@@ -330,48 +410,17 @@ RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsi
         const std::int64_t area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
         if (area == 0) continue;
         if (area < 0) std::swap(b, c);
-        if (shade) raster_triangle<true>(target, a, b, c, plane, label, face_id);
-        else raster_triangle<false>(target, a, b, c, plane, label, face_id);
+        if (shade) raster_triangle<true>(target, a, b, c, plane, label, color);
+        else raster_triangle<false>(target, a, b, c, plane, label, Rgb{});
       }
     }
   }
 
-  // Resolve: 1 / z -> z, and flat shading of the visible faces (headlight: cosine to the viewing ray).
+  // Resolve: 1 / z -> z.
   float* depth = frame.depth.data.data();
   const std::uint16_t* label = frame.instance.data.data();
   const std::size_t num_pixels = frame.depth.data.size();
   for (std::size_t i = 0; i < num_pixels; ++i) depth[i] = label[i] == kBackgroundLabel ? 0.0f : 1.0f / depth[i];
-  if (shade) {
-    std::vector<Eigen::Matrix3f> R_camera_object(objects_.size());
-    for (std::size_t k = 0; k < objects_.size(); ++k)
-      R_camera_object[k] = (T_camera_world.linear() * objects_[k].T_world_object.linear()).cast<float>();
-    const auto to_byte = [](float x) {
-      return static_cast<std::uint8_t>(std::lround(std::clamp(x, 0.0f, 1.0f) * 255.0f));
-    };
-    const Rgb background{to_byte(static_cast<float>(options_.background_color.x())),
-                         to_byte(static_cast<float>(options_.background_color.y())),
-                         to_byte(static_cast<float>(options_.background_color.z()))};
-    frame.rgb = RgbImage(K.width, K.height, background);
-    for (int v = 0; v < K.height; ++v) {
-      for (int u = 0; u < K.width; ++u) {
-        const std::size_t i = static_cast<std::size_t>(v) * K.width + u;
-        const std::uint32_t id = face_ids[i];
-        if (id == 0) continue;
-        const std::size_t k = static_cast<std::size_t>(
-            std::upper_bound(face_offset.begin(), face_offset.end(), id - 1) - face_offset.begin() - 1);
-        const ObjectMesh& m = objects_[k];
-        const Eigen::Vector3f n = R_camera_object[k] * m.normals[id - 1 - face_offset[k]];
-        const Eigen::Vector3f ray = Eigen::Vector3f(static_cast<float>((u - K.cx) * inv_fx),
-                                                    static_cast<float>((v - K.cy) * inv_fy), 1.0f)
-                                        .normalized();
-        const float cosine = std::abs(n.dot(ray));
-        const float intensity = 0.35f + 0.65f * cosine;
-        frame.rgb.data[i] = {to_byte(m.color.x() * intensity), to_byte(m.color.y() * intensity),
-                             to_byte(m.color.z() * intensity)};
-      }
-    }
-  }
-  return frame;
 }
 
 }  // namespace nbvgrasp::sim

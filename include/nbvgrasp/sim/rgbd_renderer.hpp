@@ -30,7 +30,9 @@ inline int object_index_of_label(std::uint16_t label) {
 struct RgbdFrame {
   DepthImage depth;        ///< z along the optical axis (m); 0 = no return (nothing or outside near/far)
   InstanceImage instance;  ///< see kBackgroundLabel / kTableLabel / object_label
-  RgbImage rgb;            ///< flat-shaded catalog colours (empty when not requested)
+  /// Catalog colour x (0.35 + 0.65 |cos|), cos between the face normal and the view direction to the face
+  /// centroid (flat shading, headlight); empty when not requested.
+  RgbImage rgb;
   PinholeIntrinsics intrinsics;
   Pose T_world_camera = Pose::Identity();
 };
@@ -75,12 +77,15 @@ class RgbdRenderer {
   /// Throws InputError on invalid intrinsics or near/far (need 0 < near < far, near >= 1e-4 m).
   RgbdFrame render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far,
                    RenderChannels channels = RenderChannels::kAll) const;
+  /// Same, into `frame`, reusing its image storage (no allocation when the size is unchanged: use this in
+  /// loops; a fresh 640 x 480 frame costs about as much in page faults as the rasterization).
+  void render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far, RgbdFrame& frame,
+              RenderChannels channels = RenderChannels::kAll) const;
 
  private:
   struct ObjectMesh {
     std::vector<Eigen::Vector3f> vertices;  ///< object frame
     std::vector<std::array<int, 3>> faces;
-    std::vector<Eigen::Vector3f> normals;   ///< unit face normals, object frame
     Eigen::Vector3f color;                  ///< sRGB in [0, 1]
     Eigen::Vector3d bound_center = Eigen::Vector3d::Zero();  ///< bounding sphere, object frame
     double bound_radius = 0.0;
