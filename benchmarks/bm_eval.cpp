@@ -59,6 +59,15 @@ void BM_GroundTruth(benchmark::State& state) {
 }
 BENCHMARK(BM_GroundTruth)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
+// Building the six MeshQuery objects alone (CGAL surface mesh + AABB tree, distance hierarchy).
+void BM_MeshQueryBuild(benchmark::State& state) {
+  const auto objects = six_objects(state.range(0) != 0);
+  for (auto _ : state)
+    for (const auto& o : objects) benchmark::DoNotOptimize(MeshQuery(*o.mesh).face_count());
+  state.SetLabel(state.range(0) ? "render meshes" : "collision meshes");
+}
+BENCHMARK(BM_MeshQueryBuild)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
 // Warm: trees from a MeshQueryCache (the same catalog meshes in another scene): only the voxel
 // pass.
 void BM_GroundTruthCachedTrees(benchmark::State& state) {

@@ -13,5 +13,6 @@ struct GlobalOptions {
 // One function per subcommand, each in its own file; main() calls them in order.
 void register_objects_command(CLI::App& app, const GlobalOptions& global);
 void register_render_command(CLI::App& app, const GlobalOptions& global);
+void register_eval_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace nbvgrasp::cli

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
 
   nbvgrasp::cli::register_objects_command(app, global);
   nbvgrasp::cli::register_render_command(app, global);
+  nbvgrasp::cli::register_eval_command(app, global);
 
   try {
     app.parse(argc, argv);

@@ -2,6 +2,7 @@
 // analytic shapes and hand counts.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -230,6 +231,51 @@ TEST(MeshQuery, FirstHitAndSegmentOnAUnitBox) {
   EXPECT_FALSE(q.segment_hits(Eigen::Vector3d(0, 0, 3), Eigen::Vector3d(0, 0, 0.6)));
   EXPECT_NEAR(q.signed_distance(Eigen::Vector3d(0.1, 0, 0)), -0.4, 1e-12);
   EXPECT_NEAR(q.signed_distance(Eigen::Vector3d(0.1, 0, 2)), 1.5, 1e-12);
+}
+
+// Closest points come from a custom hierarchy (not CGAL's tree): compare with brute force over
+// every triangle of a real 16k-face mesh, at distances from 0 to 4 cm, inside and outside.
+TEST(MeshQuery, ClosestPointEqualsBruteForceOnARenderMesh) {
+  const ObjectCatalog catalog =
+      ObjectCatalog::load(std::string(NBVGRASP_TEST_DATA_DIR) + "/objects/catalog.json");
+  const TriangleMesh& mesh = catalog.render_mesh("006_mustard_bottle");
+  const MeshQuery query(mesh);
+  Rng rng = make_rng(5, "closest");
+  double worst = 0.0;
+  Eigen::Vector3d hint = mesh.vertices[0];
+  for (int k = 0; k < 60; ++k) {
+    const Eigen::Vector3d p =
+        mesh.bounds().center() + Eigen::Vector3d(uniform(rng, -0.1, 0.1), uniform(rng, -0.1, 0.1),
+                                                 uniform(rng, -0.14, 0.14));
+    double brute = std::numeric_limits<double>::infinity();
+    for (const auto& f : mesh.faces) {
+      // Exact distance to one triangle, computed differently from the library: the plane projection
+      // when it falls inside, else the nearest of the three edges.
+      const Eigen::Vector3d a = mesh.vertices[f[0]], b = mesh.vertices[f[1]],
+                            c = mesh.vertices[f[2]];
+      const Eigen::Vector3d n = (b - a).cross(c - a);
+      double d2 = std::numeric_limits<double>::infinity();
+      if (n.squaredNorm() > 0) {
+        const Eigen::Vector3d q = p - n * (n.dot(p - a) / n.squaredNorm());
+        const bool in = (b - a).cross(q - a).dot(n) >= 0 && (c - b).cross(q - b).dot(n) >= 0 &&
+                        (a - c).cross(q - c).dot(n) >= 0;
+        if (in) d2 = (q - p).squaredNorm();
+      }
+      for (const auto& [s, t] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) {
+        const double l2 = (t - s).squaredNorm();
+        const double u = l2 > 0 ? std::clamp((p - s).dot(t - s) / l2, 0.0, 1.0) : 0.0;
+        d2 = std::min(d2, (s + u * (t - s) - p).squaredNorm());
+      }
+      brute = std::min(brute, d2);
+    }
+    brute = std::sqrt(brute);
+    const Eigen::Vector3d cp = query.closest_point(p);
+    worst = std::max(worst, std::abs((cp - p).norm() - brute));
+    // A surface hint never changes the answer.
+    worst = std::max(worst, std::abs((query.closest_point(p, hint) - p).norm() - brute));
+    hint = cp;
+  }
+  EXPECT_LT(worst, 1e-12);
 }
 
 // ---------------------------------------------------------------- visibility

@@ -405,8 +405,12 @@ GroundTruthVolume compute_ground_truth(const SceneGeometry& scene, const GridSpe
           // Distance, or a lower bound that already proves it is beyond the cutoff.
           double d;
           bool exact;
-          if (prev_bound >= 0.0 && prev_bound - h > cutoff) {
-            d = prev_bound - h;
+          // The distance to the mesh's bounding box is a lower bound too.
+          const double lower =
+              std::max(prev_bound >= 0.0 ? prev_bound - h : 0.0,
+                       std::sqrt(box_distance2(p, query.bounds().min, query.bounds().max)));
+          if (lower > cutoff) {
+            d = lower;
             exact = false;
           } else {
             const Eigen::Vector3d cp =

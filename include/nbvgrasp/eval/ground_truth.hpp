@@ -139,8 +139,8 @@ struct GroundTruthOptions {
 ///   surface. The union's distance is the minimum of the per-solid signed distances (exact outside;
 ///   inside an overlap it is a bound).
 /// - surface_voxels(i): voxels whose centre is within half a voxel diagonal of object i's surface,
-///   |sdf_i(v)| <= voxel_size * sqrt(3) / 2: exactly the voxels a point of that surface can fall
-///   into.
+///   |sdf_i(v)| <= voxel_size * sqrt(3) / 2. Every voxel that contains a point of the surface is
+///   one (plus a few whose circumscribed ball, but not the cube, touches the surface).
 class GroundTruthVolume {
  public:
   GroundTruthVolume() = default;
