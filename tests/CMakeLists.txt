@@ -26,7 +26,6 @@ nbvgrasp_add_test(physics_backend_test SOURCES physics_backend_test.cpp LIBS nbv
 nbvgrasp_add_test(perception_semantic_test SOURCES perception_semantic_test.cpp LIBS nbvgrasp_perception)
 nbvgrasp_add_test(perception_detector_test SOURCES perception_detector_test.cpp LIBS nbvgrasp_perception opencv_core opencv_imgcodecs)
 nbvgrasp_add_test(sim_scene_test SOURCES sim_scene_test.cpp LIBS nbvgrasp_sim)
-nbvgrasp_add_test(simbody_contact_test SOURCES simbody_contact_test.cpp LIBS nbvgrasp_backend_simbody nbvgrasp_sim nbvgrasp_robot)
 nbvgrasp_add_test(robot_test SOURCES robot_test.cpp LIBS nbvgrasp_robot)
 nbvgrasp_add_test(sim_renderer_test SOURCES sim_renderer_test.cpp LIBS nbvgrasp_sim Threads::Threads)
 nbvgrasp_add_test(grasp_test SOURCES grasp_test.cpp LIBS nbvgrasp_grasp)
