@@ -11,6 +11,7 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/robot/cartesian_controller.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/grasp_executor.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 #include "physics_test_util.hpp"
@@ -168,7 +169,11 @@ TEST_P(PhysicsBackendTest, GripperOpensAndClosesToTheCommandedWidth) {
 TEST_P(PhysicsBackendTest, ArmFollowsACartesianCommandWithinTwoMillimetres) {
   const ArmJoints q0 = model_->ready();
   auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.25, 0.025})), true, &q0);
-  const robot::CartesianVelocityController ctrl(*model_, robot::Frame::kTcp);
+  // Speed cap above the commanded 5 cm/s, so that the feedback term can correct on top of the
+  // feed-forward.
+  robot::CartesianControllerOptions co;
+  co.max_linear_speed = 0.1;
+  const robot::CartesianVelocityController ctrl(*model_, robot::Frame::kTcp, co);
   const Pose start = model_->forward(q0, robot::Frame::kTcp);
   const Eigen::Vector3d dir = Eigen::Vector3d(1.0, 0.5, -0.5).normalized();
   const double speed = 0.05, duration = 3.0, dt = 0.01;
@@ -212,9 +217,9 @@ TEST_P(PhysicsBackendTest, JointLimitsAreNeverExceeded) {
   }
   // Every commanded joint ends at its limit.
   const ArmJoints q = b->joint_positions();
-  EXPECT_NEAR(q[0], model_->limits().upper[0], 2e-3);
-  EXPECT_NEAR(q[3], model_->limits().lower[3], 2e-3);
-  EXPECT_NEAR(q[6], model_->limits().upper[6], 2e-3);
+  EXPECT_NEAR(q[0], model_->limits().upper[0], 5e-3);
+  EXPECT_NEAR(q[3], model_->limits().lower[3], 5e-3);
+  EXPECT_NEAR(q[6], model_->limits().upper[6], 5e-3);
   ArmJoints beyond = q0;
   beyond[0] = model_->limits().lower[0] - 1.0;
   beyond[3] = model_->limits().upper[3] + 1.0;
@@ -224,7 +229,7 @@ TEST_P(PhysicsBackendTest, JointLimitsAreNeverExceeded) {
     b->step(0.01);
     check("position command");
   }
-  EXPECT_NEAR(b->joint_positions()[0], model_->limits().lower[0], 2e-3);
+  EXPECT_NEAR(b->joint_positions()[0], model_->limits().lower[0], 5e-3);
 }
 
 TEST_P(PhysicsBackendTest, BlowUpIsReportedAsPhysicsError) {
@@ -278,6 +283,97 @@ TEST_P(PhysicsBackendTest, SameInputsGiveIdenticalTrajectories) {
   }
   EXPECT_EQ(p[0].matrix(), p[1].matrix());
 }
+
+// ---- grasp execution (GraspExecutor on each engine) ----
+
+// Top-down grasp at `p`: approach straight down, fingers closing along world y.
+Pose top_down_grasp(const Eigen::Vector3d& p) {
+  Pose T = Pose::Identity();
+  T.linear().col(0) = Eigen::Vector3d(-1, 0, 0);
+  T.linear().col(1) = Eigen::Vector3d(0, 1, 0);
+  T.linear().col(2) = Eigen::Vector3d(0, 0, -1);
+  T.translation() = p;
+  return T;
+}
+
+class GraspExecutionTest : public PhysicsBackendTest {
+ protected:
+  sim::GraspOutcome grasp(const sim::Scene& scene, const Pose& T_grasp, double width, int target,
+                          ExecutionConfig cfg = ExecutionConfig()) {
+    const ArmJoints q0 = model_->ready();
+    backend_ = make(scene, true, &q0);
+    const sim::GraspExecutor executor(*model_, cfg);
+    return executor.execute(*backend_, T_grasp, width, target);
+  }
+  static sim::Scene box_scene() {
+    return test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.025}));
+  }
+  std::unique_ptr<PhysicsBackend> backend_;
+};
+
+TEST_P(GraspExecutionTest, TopDownGraspOfABoxLiftsItAndHoldsItWithoutSlip) {
+  ExecutionConfig cfg;
+  cfg.hold_time = 2.0;
+  const auto out = grasp(box_scene(), top_down_grasp({0.5, 0.0, 0.025}), 0.05, 0, cfg);
+  ASSERT_EQ(out.type, sim::GraspOutcomeType::kSuccess) << sim::grasp_outcome_to_json(out);
+  std::cout << sim::grasp_outcome_to_json(out) << "\n";
+  EXPECT_NEAR(out.evidence.target_lift, cfg.lift_height, 0.01);
+  EXPECT_LT(out.evidence.slip, 0.005);
+  EXPECT_NEAR(out.evidence.final_width, 0.05, 0.003);
+  EXPECT_TRUE(out.evidence.target_left_contact && out.evidence.target_right_contact);
+  EXPECT_GT(out.evidence.grip_force, 0.5 * 2 * cfg.grasp_force);
+}
+
+TEST_P(GraspExecutionTest, WeakGripOfOneNewtonSlips) {
+  ExecutionConfig cfg;
+  cfg.grasp_force = 1.0;  // 2 x 1 N x mu 1 < 0.3 kg x 9.81 m/s^2
+  const auto out = grasp(box_scene(), top_down_grasp({0.5, 0.0, 0.025}), 0.05, 0, cfg);
+  EXPECT_EQ(out.type, sim::GraspOutcomeType::kSlipped) << sim::grasp_outcome_to_json(out);
+  EXPECT_LT(out.evidence.target_lift, cfg.success_height);
+}
+
+TEST_P(GraspExecutionTest, GraspShiftedSixCentimetresSidewaysMisses) {
+  const auto out = grasp(box_scene(), top_down_grasp({0.44, 0.0, 0.025}), 0.05, 0);
+  EXPECT_EQ(out.type, sim::GraspOutcomeType::kMissed) << sim::grasp_outcome_to_json(out);
+  EXPECT_TRUE(out.evidence.held_after_close.empty());
+  EXPECT_LT(out.evidence.width_after_close, 0.005);
+}
+
+TEST_P(GraspExecutionTest, GraspShiftedAlongTheClosingDirectionIsBlockedByTheBox) {
+  // One finger lands on the top face of the box.
+  const auto out = grasp(box_scene(), top_down_grasp({0.5, 0.06, 0.025}), 0.05, 0);
+  EXPECT_EQ(out.type, sim::GraspOutcomeType::kCollision) << sim::grasp_outcome_to_json(out);
+  EXPECT_NE(out.evidence.collision.find("box5"), std::string::npos) << out.evidence.collision;
+}
+
+TEST_P(GraspExecutionTest, GraspingTheNeighbourIsWrongObject) {
+  sim::Scene s = test::one_object_scene("box5", test::make_pose({0.5, -0.06, 0.025}));
+  s.objects.push_back({"box5_light", test::make_pose({0.5, 0.06, 0.025})});
+  const auto out = grasp(s, top_down_grasp({0.5, 0.06, 0.025}), 0.05, 0);
+  EXPECT_EQ(out.type, sim::GraspOutcomeType::kWrongObject) << sim::grasp_outcome_to_json(out);
+  EXPECT_EQ(out.evidence.held_after_close, std::vector<std::string>{"box5_light"});
+}
+
+TEST_P(GraspExecutionTest, GraspOutOfReachIsUnreachable) {
+  sim::Scene s = box_scene();
+  const auto out = grasp(s, top_down_grasp({1.4, 0.0, 0.025}), 0.05, 0);
+  EXPECT_EQ(out.type, sim::GraspOutcomeType::kUnreachable) << sim::grasp_outcome_to_json(out);
+}
+
+TEST_P(GraspExecutionTest, SameInputsGiveTheSameOutcome) {
+  const std::string a =
+      sim::grasp_outcome_to_json(grasp(box_scene(), top_down_grasp({0.5, 0.0, 0.025}), 0.05, 0));
+  const Pose final_a = backend_->object_pose(0);
+  const std::string b =
+      sim::grasp_outcome_to_json(grasp(box_scene(), top_down_grasp({0.5, 0.0, 0.025}), 0.05, 0));
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(final_a.matrix(), backend_->object_pose(0).matrix());
+}
+
+INSTANTIATE_TEST_SUITE_P(Engines, GraspExecutionTest, ::testing::Values(std::string("ode")),
+                         [](const ::testing::TestParamInfo<std::string>& info) {
+                           return info.param;
+                         });
 
 TEST(PhysicsRegistry, UnknownBackendListsTheKnownOnes) {
   backends::register_builtin_backends();

@@ -48,6 +48,11 @@ constexpr double kStopCfm = 1e-8;
 constexpr double kArmPositionGain = 20.0;     // 1/s: joint velocity = gain * position error
 constexpr double kJointAcceleration = 10.0;   // rad/s^2 motor acceleration limit (Panda: 7.5-20)
 constexpr double kFingerPositionGain = 20.0;  // 1/s
+constexpr double kFingerInertiaScale = 100.0;
+constexpr double kFingerCouplingGain = 50.0;  // 1/s: right finger position loop on the left finger
+constexpr double kFingerCouplingForceFactor =
+    2.0;                                          // coupling force limit = factor * max_force + min
+constexpr double kFingerCouplingForceMin = 10.0;  // N
 // Collision categories: robot bodies never collide with each other.
 constexpr unsigned long kTableBit = 1u;
 constexpr unsigned long kObjectBit = 2u;
@@ -466,23 +471,33 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
     dJointSetHingeParam(hinges_[i], dParamVel, 0.0);
   }
 
-  // Hand: merged into link 7's body; its palm block spans the hand frame from z = 0.008 to the
-  // finger joints.
+  // Hand: merged into link 7's body (it is rigidly attached). Its palm block spans the hand frame
+  // from the flange (z = 0) to z = palm_size.z; the camera on its bracket is a box on the +x face
+  // (grasp::HandModel uses the same boxes to reject candidates).
   const Body& l7 = bodies_[link_bodies_[6]];
   const Pose T_com_hand = l7.T_com_frame * T_link7_hand;
   hand_ = add_body(BodyKind::kHand, "panda_hand", -1, ode_links[6], T_com_hand);
   {
     const robot::HandGeometry& hg = d.hand;
-    const double z0 = 0.008, z1 = hg.finger_origin_z;
-    dGeomID g = dCreateBox(space_, hg.palm_size.x(), hg.palm_size.y(), z1 - z0);
+    dGeomID g = dCreateBox(space_, hg.palm_size.x(), hg.palm_size.y(), hg.palm_size.z());
     dGeomSetBody(g, ode_links[6]);
-    set_geom_offset(g, T_com_hand * translation(Eigen::Vector3d(0, 0, 0.5 * (z0 + z1))));
+    set_geom_offset(g, T_com_hand * translation(Eigen::Vector3d(0, 0, 0.5 * hg.palm_size.z())));
     add_geom(g, hand_, kRobotBit, robot_collide);
+    // D435 body (90 x 25 x 25 mm plus bracket) centred 13 mm behind the optical centre.
+    const Eigen::Vector3d cam = d.T_hand_camera.translation() + Eigen::Vector3d(0, 0, -0.013);
+    dGeomID gc = dCreateBox(space_, 0.025, 0.09, 0.03);
+    dGeomSetBody(gc, ode_links[6]);
+    set_geom_offset(gc, T_com_hand * translation(cam));
+    add_geom(gc, hand_, kRobotBit, robot_collide);
   }
 
   // Fingers: built closed (slider position 0 = finger position 0), then placed.
   const robot::HandGeometry& hg = d.hand;
-  const Inertial fin = to_inertial(d.inertial("finger"));
+  // The slider fixes a finger's orientation to the hand, so its rotational inertia only conditions
+  // the solver: with the reference value (2e-6 kg m^2 on a 4 kg hand body) QuickStep lets the pads
+  // tilt by ~2 degrees under a 10 N grip; scaled up they stay parallel (docs/PHYSICS.md).
+  Inertial fin = to_inertial(d.inertial("finger"));
+  fin.inertia *= kFingerInertiaScale;
   const Pose T_world_hand = frames[6] * T_link7_hand;
   finger_offset_ = 0.0;
   for (int f = 0; f < 2; ++f) {
@@ -650,14 +665,24 @@ void OdeBackend::apply_controls() {
     motor_velocity_[i] = v;
     dJointSetHingeParam(hinges_[i], dParamVel, v);
   }
+  // The Franka Hand's fingers are coupled mechanically (one drive): the left finger is the drive,
+  // velocity controlled toward half the commanded width and limited to max_force; the right finger
+  // mirrors it with a stiff position loop whose force limit is well above max_force. Two
+  // independent force-limited fingers would leave a held object free to drift along the closing
+  // direction.
   const robot::HandGeometry& hg = model_->description().hand;
   const double target = 0.5 * std::clamp(gripper_.width, 0.0, 2.0 * hg.finger_travel);
   const double speed = std::min(gripper_.speed, hg.finger_velocity);
-  for (int f = 0; f < 2; ++f) {
-    const double v = std::clamp(kFingerPositionGain * (target - finger_position(f)), -speed, speed);
-    dJointSetSliderParam(sliders_[f], dParamVel, v);
-    dJointSetSliderParam(sliders_[f], dParamFMax, gripper_.max_force);
-  }
+  const double p_left = finger_position(0), p_right = finger_position(1);
+  const double v_left = std::clamp(kFingerPositionGain * (target - p_left), -speed, speed);
+  dJointSetSliderParam(sliders_[0], dParamVel, v_left);
+  dJointSetSliderParam(sliders_[0], dParamFMax, gripper_.max_force);
+  const double v_right =
+      dJointGetSliderPositionRate(sliders_[0]) + kFingerCouplingGain * (p_left - p_right);
+  dJointSetSliderParam(sliders_[1], dParamVel,
+                       std::clamp(v_right, -hg.finger_velocity, hg.finger_velocity));
+  dJointSetSliderParam(sliders_[1], dParamFMax,
+                       kFingerCouplingForceFactor * gripper_.max_force + kFingerCouplingForceMin);
 }
 
 void OdeBackend::near_callback(void* data, dGeomID o1, dGeomID o2) {

@@ -68,7 +68,7 @@ execution:
 
 physics:
   backend: ode                  # ode | simbody
-  time_step: 0.001
+  time_step: 0.002              # s (docs/PHYSICS.md)
   friction: 1.0
   table_friction: 0.8
   rolling_friction: 0.001

@@ -2,6 +2,7 @@
 nbvgrasp_add_module(sim
   SOURCES
     depth_noise.cpp
+    grasp_executor.cpp
     image_io.cpp
     physics_backend.cpp
     rgbd_renderer.cpp

@@ -84,7 +84,7 @@ struct ExecutionConfig {
 
 struct PhysicsConfig {
   std::string backend = "ode";       ///< ode | simbody
-  double time_step = 0.001;          ///< s
+  double time_step = 0.002;          ///< s
   double friction = 1.0;             ///< object-finger / object-object coefficient
   double table_friction = 0.8;
   double rolling_friction = 0.001;   ///< ODE rhoN
