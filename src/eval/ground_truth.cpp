@@ -140,28 +140,33 @@ class DistanceBvh {
     int count = 0;  // > 0 for a leaf
   };
 
+  // Median split on the longest axis of the centroids; node boxes are merged bottom-up.
   int build(std::vector<int>& order, const std::vector<Eigen::Vector3d>& centroid, int begin,
             int end) {
     const int index = static_cast<int>(nodes_.size());
     nodes_.emplace_back();
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
-                    hi = -lo;
-    Eigen::Vector3d clo = lo, chi = hi;
-    for (int i = begin; i < end; ++i) {
-      const auto& t = tris_[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])];
-      for (const auto& v : t) {
-        lo = lo.cwiseMin(v);
-        hi = hi.cwiseMax(v);
-      }
-      clo = clo.cwiseMin(centroid[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])]);
-      chi = chi.cwiseMax(centroid[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])]);
-    }
-    nodes_[static_cast<std::size_t>(index)].lo = lo;
-    nodes_[static_cast<std::size_t>(index)].hi = hi;
     if (end - begin <= kLeafSize) {
-      nodes_[static_cast<std::size_t>(index)].first = begin;
-      nodes_[static_cast<std::size_t>(index)].count = end - begin;
+      Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+      Eigen::Vector3d hi = -lo;
+      for (int i = begin; i < end; ++i)
+        for (const auto& v : tris_[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])]) {
+          lo = lo.cwiseMin(v);
+          hi = hi.cwiseMax(v);
+        }
+      Node& leaf = nodes_[static_cast<std::size_t>(index)];
+      leaf.lo = lo;
+      leaf.hi = hi;
+      leaf.first = begin;
+      leaf.count = end - begin;
       return index;
+    }
+    Eigen::Vector3d clo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d chi = -clo;
+    for (int i = begin; i < end; ++i) {
+      const Eigen::Vector3d& c =
+          centroid[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])];
+      clo = clo.cwiseMin(c);
+      chi = chi.cwiseMax(c);
     }
     int axis = 0;
     (chi - clo).maxCoeff(&axis);
@@ -171,9 +176,14 @@ class DistanceBvh {
                        return centroid[static_cast<std::size_t>(a)][axis] <
                               centroid[static_cast<std::size_t>(b)][axis];
                      });
-    build(order, centroid, begin, mid);
+    const int left = build(order, centroid, begin, mid);
     const int right = build(order, centroid, mid, end);
-    nodes_[static_cast<std::size_t>(index)].first = right;
+    Node& node = nodes_[static_cast<std::size_t>(index)];
+    node.lo = nodes_[static_cast<std::size_t>(left)].lo.cwiseMin(
+        nodes_[static_cast<std::size_t>(right)].lo);
+    node.hi = nodes_[static_cast<std::size_t>(left)].hi.cwiseMax(
+        nodes_[static_cast<std::size_t>(right)].hi);
+    node.first = right;
     return index;
   }
 
