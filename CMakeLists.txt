@@ -16,10 +16,22 @@ option(NBVGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(NBVGRASP_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
 option(NBVGRASP_WITH_OPEN3D "Compare TSDF integration against Open3D in the benchmarks" OFF)
 option(NBVGRASP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(NBVGRASP_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (clang only; scripts/fuzz.sh)" OFF)
 
 if(NBVGRASP_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # Every finding aborts, so a test with undefined behaviour fails instead of printing and passing.
+  add_compile_options(-fsanitize=address,undefined -fsanitize=float-cast-overflow -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fsanitize=float-cast-overflow -fno-sanitize-recover=all)
+endif()
+if(NBVGRASP_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "NBVGRASP_BUILD_FUZZERS needs clang (libFuzzer): configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++-14, or run scripts/fuzz.sh")
+  endif()
+  # Libraries get coverage instrumentation and the sanitizers; only the fuzz executables link libFuzzer.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -65,4 +77,7 @@ if(NBVGRASP_BUILD_TESTS)
 endif()
 if(NBVGRASP_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
+endif()
+if(NBVGRASP_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

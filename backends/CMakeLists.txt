@@ -7,4 +7,4 @@ nbvgrasp_add_module(backends
   SOURCES
     register_backends.cpp
   DEPS nbvgrasp_sim
-  PRIVATE_DEPS nbvgrasp_backend_ode)
+  PRIVATE_DEPS nbvgrasp_backend_ode nbvgrasp_backend_simbody)

@@ -3,6 +3,7 @@
 #include <mutex>
 
 #include "nbvgrasp/backends/ode_backend.hpp"
+#include "nbvgrasp/backends/simbody_backend.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 
 namespace nbvgrasp::backends {
@@ -11,6 +12,8 @@ void register_builtin_backends() {
   static std::once_flag once;
   std::call_once(once, [] {
     sim::register_backend("ode", [](const sim::BackendSetup& s) { return make_ode_backend(s); });
+    sim::register_backend("simbody",
+                          [](const sim::BackendSetup& s) { return make_simbody_backend(s); });
   });
 }
 

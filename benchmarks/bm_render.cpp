@@ -1,5 +1,6 @@
-// Rendering cost of one 640 x 480 frame of a 6-object YCB scene (data/scenes/occluded_soup_can.json, about
-// 98k triangles) from the initial view. Target (issue 3): depth + instance <= 5 ms median, single thread.
+// Rendering cost of one 640 x 480 frame of a 6-object YCB scene
+// (data/scenes/occluded_soup_can.json, about 98k triangles) from the initial view. Target (issue
+// 3): depth + instance <= 5 ms median, single thread.
 #include <benchmark/benchmark.h>
 
 #include "nbvgrasp/core/config.hpp"
@@ -15,11 +16,13 @@ using namespace nbvgrasp;
 
 struct Fixture {
   ObjectCatalog catalog = ObjectCatalog::load(default_data_dir() + "/objects/catalog.json");
-  sim::Scene scene = sim::load_scene(default_data_dir() + "/scenes/occluded_soup_can.json", catalog);
+  sim::Scene scene =
+      sim::load_scene(default_data_dir() + "/scenes/occluded_soup_can.json", catalog);
   Config config;
   Pose view(double elevation_deg) const {
     return hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius,
-                           deg_to_rad(config.planner.initial_azimuth_deg), deg_to_rad(elevation_deg));
+                           deg_to_rad(config.planner.initial_azimuth_deg),
+                           deg_to_rad(elevation_deg));
   }
 };
 
@@ -42,9 +45,15 @@ void render(benchmark::State& state, sim::RenderChannels channels, double elevat
   state.counters["triangles"] = static_cast<double>(renderer.num_triangles());
 }
 
-void BM_RenderDepthInstanceInitialView(benchmark::State& s) { render(s, sim::RenderChannels::kDepthInstance, 40.0); }
-void BM_RenderDepthInstanceTopView(benchmark::State& s) { render(s, sim::RenderChannels::kDepthInstance, 90.0); }
-void BM_RenderAllChannelsInitialView(benchmark::State& s) { render(s, sim::RenderChannels::kAll, 40.0); }
+void BM_RenderDepthInstanceInitialView(benchmark::State& s) {
+  render(s, sim::RenderChannels::kDepthInstance, 40.0);
+}
+void BM_RenderDepthInstanceTopView(benchmark::State& s) {
+  render(s, sim::RenderChannels::kDepthInstance, 90.0);
+}
+void BM_RenderAllChannelsInitialView(benchmark::State& s) {
+  render(s, sim::RenderChannels::kAll, 40.0);
+}
 
 // A new frame per call: the images' first-touch page faults are included.
 void BM_RenderDepthInstanceInitialViewFreshFrame(benchmark::State& state) {
@@ -53,7 +62,8 @@ void BM_RenderDepthInstanceInitialViewFreshFrame(benchmark::State& state) {
   const Pose T = f.view(40.0);
   const auto& cam = f.config.camera;
   for (auto _ : state) {
-    sim::RgbdFrame frame = renderer.render(T, cam.intrinsics, cam.near, cam.far, sim::RenderChannels::kDepthInstance);
+    sim::RgbdFrame frame =
+        renderer.render(T, cam.intrinsics, cam.near, cam.far, sim::RenderChannels::kDepthInstance);
     benchmark::DoNotOptimize(frame.depth.data.data());
   }
 }
@@ -70,8 +80,10 @@ void noise(benchmark::State& state, const char* model) {
   Fixture& f = fixture();
   const sim::RgbdRenderer renderer(f.scene, f.catalog);
   const auto& cam = f.config.camera;
-  const DepthImage clean =
-      renderer.render(f.view(40.0), cam.intrinsics, cam.near, cam.far, sim::RenderChannels::kDepthInstance).depth;
+  const DepthImage clean = renderer
+                               .render(f.view(40.0), cam.intrinsics, cam.near, cam.far,
+                                       sim::RenderChannels::kDepthInstance)
+                               .depth;
   Rng rng = make_rng(1, "bench");
   for (auto _ : state) {
     DepthImage d = clean;
@@ -82,10 +94,22 @@ void noise(benchmark::State& state, const char* model) {
 void BM_DepthNoiseDex(benchmark::State& s) { noise(s, "dex"); }
 void BM_DepthNoiseStereo(benchmark::State& s) { noise(s, "stereo"); }
 
-BENCHMARK(BM_RenderDepthInstanceInitialView)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
-BENCHMARK(BM_RenderDepthInstanceTopView)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
-BENCHMARK(BM_RenderAllChannelsInitialView)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
-BENCHMARK(BM_RenderDepthInstanceInitialViewFreshFrame)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_RenderDepthInstanceInitialView)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RenderDepthInstanceTopView)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RenderAllChannelsInitialView)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RenderDepthInstanceInitialViewFreshFrame)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
 BENCHMARK(BM_RendererConstruction)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DepthNoiseDex)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DepthNoiseStereo)->Unit(benchmark::kMillisecond);

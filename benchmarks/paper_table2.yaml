@@ -15,6 +15,6 @@ backend: ode
 policies: [initial, top, random, geometric-bbox, semantic]
 scenes:
   generate:
-    kind: pile
+    kind: packed
     seeds: {from: 1000, to: 1099}
 trial_seeds: scene

@@ -15,7 +15,7 @@ overrides:
 policies: [semantic]
 scenes:
   generate:
-    kind: pile
+    kind: packed
     seeds: {from: 1000, to: 1099}
 trial_seeds: scene
 sweep_mode: separate

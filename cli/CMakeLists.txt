@@ -1,8 +1,17 @@
 add_executable(nbvgrasp
   main.cpp
+  calibrate_command.cpp
   render_command.cpp
   eval_command.cpp
+  experiment_command.cpp
+  report_command.cpp
+  scene_command.cpp
+  grasp_command.cpp
+  compare_backends_command.cpp
+  trial_command.cpp
   objects_command.cpp)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_core nbvgrasp_eval CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_sim)
+target_link_libraries(nbvgrasp PRIVATE nbvgrasp_calib nbvgrasp_robot)
+target_link_libraries(nbvgrasp PRIVATE nbvgrasp_backends)
 nbvgrasp_warnings(nbvgrasp)

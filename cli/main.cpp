@@ -14,8 +14,15 @@ int main(int argc, char** argv) {
   app.add_option("--data", global.data_dir, "Data directory (objects, robots, configs)")->capture_default_str();
 
   nbvgrasp::cli::register_objects_command(app, global);
+  nbvgrasp::cli::register_trial_command(app, global);
   nbvgrasp::cli::register_render_command(app, global);
   nbvgrasp::cli::register_eval_command(app, global);
+  nbvgrasp::cli::register_calibrate_command(app, global);
+  nbvgrasp::cli::register_experiment_command(app, global);
+  nbvgrasp::cli::register_report_command(app, global);
+  nbvgrasp::cli::register_scene_command(app, global);
+  nbvgrasp::cli::register_grasp_command(app, global);
+  nbvgrasp::cli::register_compare_backends_command(app, global);
 
   try {
     app.parse(argc, argv);

@@ -45,33 +45,39 @@ Pose resolve_view(const std::string& view, const Config& config) {
   if (view == "initial")
     return hemisphere_view(c, r, deg_to_rad(config.planner.initial_azimuth_deg),
                            deg_to_rad(config.planner.initial_elevation_deg));
-  if (view == "top") return hemisphere_view(c, r, deg_to_rad(config.planner.initial_azimuth_deg), deg_to_rad(90.0));
+  if (view == "top")
+    return hemisphere_view(c, r, deg_to_rad(config.planner.initial_azimuth_deg), deg_to_rad(90.0));
   if (view.find(',') == std::string::npos)
-    throw InputError("--view: expected initial, top or x,y,z,qx,qy,qz,qw (T_world_camera), got '" + view + "'");
+    throw InputError("--view: expected initial, top or x,y,z,qx,qy,qz,qw (T_world_camera), got '" +
+                     view + "'");
   return parse_pose(view, "--view");
 }
 
-std::string camera_yaml(const sim::RgbdFrame& frame, double near, double far, const std::string& noise, std::uint64_t seed,
-                        const std::string& scene, const std::string& view) {
+std::string camera_yaml(const sim::RgbdFrame& frame, double near, double far,
+                        const std::string& noise, std::uint64_t seed, const std::string& scene,
+                        const std::string& view) {
   const PinholeIntrinsics& K = frame.intrinsics;
   const Eigen::Vector3d p = frame.T_world_camera.translation();
   const Eigen::Vector4d q = quat_xyzw(frame.T_world_camera);
   std::ostringstream os;
-  os << "# nbvgrasp render: intrinsics in ROS camera_info style; optical frame x right, y down, z forward;\n"
-     << "# pixel centres at integer coordinates. T_world_camera maps camera coordinates into the world.\n"
+  os << "# nbvgrasp render: intrinsics in ROS camera_info style; optical frame x right, y down, z "
+        "forward;\n"
+     << "# pixel centres at integer coordinates. T_world_camera maps camera coordinates into the "
+        "world.\n"
      << "image_width: " << K.width << "\n"
      << "image_height: " << K.height << "\n"
      << "camera_name: nbvgrasp_render\n"
-     << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << num(K.fx) << ", 0, " << num(K.cx) << ", 0, " << num(K.fy)
-     << ", " << num(K.cy) << ", 0, 0, 1]\n"
+     << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << num(K.fx) << ", 0, " << num(K.cx)
+     << ", 0, " << num(K.fy) << ", " << num(K.cy) << ", 0, 0, 1]\n"
      << "distortion_model: plumb_bob\n"
      << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [0, 0, 0, 0, 0]\n"
      << "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
-     << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << num(K.fx) << ", 0, " << num(K.cx) << ", 0, 0, "
-     << num(K.fy) << ", " << num(K.cy) << ", 0, 0, 0, 1, 0]\n"
-     << "T_world_camera:\n  position: [" << num(p.x()) << ", " << num(p.y()) << ", " << num(p.z()) << "]\n"
-     << "  quaternion: [" << num(q[0]) << ", " << num(q[1]) << ", " << num(q[2]) << ", " << num(q[3])
-     << "]  # x, y, z, w\n"
+     << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << num(K.fx) << ", 0, " << num(K.cx)
+     << ", 0, 0, " << num(K.fy) << ", " << num(K.cy) << ", 0, 0, 0, 1, 0]\n"
+     << "T_world_camera:\n  position: [" << num(p.x()) << ", " << num(p.y()) << ", " << num(p.z())
+     << "]\n"
+     << "  quaternion: [" << num(q[0]) << ", " << num(q[1]) << ", " << num(q[2]) << ", "
+     << num(q[3]) << "]  # x, y, z, w\n"
      << "depth_unit: 0.001  # depth.png stores millimetres; 0 = no return\n"
      << "near: " << num(near) << "\n"
      << "far: " << num(far) << "\n"
@@ -136,12 +142,13 @@ void run_render(const RenderOptions& o, const GlobalOptions& g) {
     j["target_pixels"] = target_pixels;
     std::cout << j.dump() << "\n";
   } else {
-    std::cout << "wrote " << o.out << "/{depth.png, instance.png, rgb.png, camera.yaml} (" << cam.intrinsics.width
-              << "x" << cam.intrinsics.height << ", noise " << noise << ")\n";
+    std::cout << "wrote " << o.out << "/{depth.png, instance.png, rgb.png, camera.yaml} ("
+              << cam.intrinsics.width << "x" << cam.intrinsics.height << ", noise " << noise
+              << ")\n";
     for (std::size_t i = 0; i < scene.objects.size(); ++i)
-      std::cout << "  label " << sim::object_label(static_cast<int>(i)) << "  " << scene.objects[i].id << ": "
-                << counts[sim::object_label(static_cast<int>(i))] << " px"
-                << (static_cast<int>(i) == scene.target_index ? "  (target)" : "") << "\n";
+      std::cout << "  label " << sim::object_label(static_cast<int>(i)) << "  "
+                << scene.objects[i].id << ": " << counts[sim::object_label(static_cast<int>(i))]
+                << " px" << (static_cast<int>(i) == scene.target_index ? "  (target)" : "") << "\n";
     std::cout << "  label 1  table: " << counts[sim::kTableLabel] << " px\n";
   }
 }
@@ -150,18 +157,26 @@ void run_render(const RenderOptions& o, const GlobalOptions& g) {
 
 void register_render_command(CLI::App& app, const GlobalOptions& global) {
   auto opts = std::make_shared<RenderOptions>();
-  CLI::App* render = app.add_subcommand(
-      "render", "Render depth (16-bit PNG, mm), instance labels, RGB and camera.yaml of a scene from one view");
+  CLI::App* render = app.add_subcommand("render",
+                                        "Render depth (16-bit PNG, mm), instance labels, RGB and "
+                                        "camera.yaml of a scene from one view");
   render->add_option("--scene", opts->scene, "Scene JSON file (docs/SCENES.md)")->required();
-  render->add_option("--view", opts->view,
-                     "initial | top | x,y,z,qx,qy,qz,qw (T_world_camera, optical frame x right, y down, z forward)")
+  render
+      ->add_option("--view", opts->view,
+                   "initial | top | x,y,z,qx,qy,qz,qw (T_world_camera, optical frame x right, y "
+                   "down, z forward)")
       ->capture_default_str();
   render->add_option("--out", opts->out, "Output directory (created if missing)")->required();
-  render->add_option("--config", opts->config, "YAML configuration (default: built-in = data/configs/paper.yaml)");
-  render->add_option("--set", opts->overrides, "Override a config key, section.key=value (repeatable)");
-  render->add_option("--catalog", opts->catalog, "catalog.json (default: <data>/objects/catalog.json)");
-  render->add_option("--noise", opts->noise, "Depth noise model: none | dex | stereo (default: camera.depth_noise)");
-  CLI::Option* seed = render->add_option("--seed", opts->seed, "Seed of the depth noise (default: the scene's seed)");
+  render->add_option("--config", opts->config,
+                     "YAML configuration (default: built-in = data/configs/paper.yaml)");
+  render->add_option("--set", opts->overrides,
+                     "Override a config key, section.key=value (repeatable)");
+  render->add_option("--catalog", opts->catalog,
+                     "catalog.json (default: <data>/objects/catalog.json)");
+  render->add_option("--noise", opts->noise,
+                     "Depth noise model: none | dex | stereo (default: camera.depth_noise)");
+  CLI::Option* seed = render->add_option("--seed", opts->seed,
+                                         "Seed of the depth noise (default: the scene's seed)");
   render->callback([opts, seed, &global] {
     opts->seed_given = seed->count() > 0;
     run_render(*opts, global);

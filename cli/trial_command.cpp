@@ -24,6 +24,7 @@ struct TrialCliOptions {
   std::string record;
   std::string camera_calibration;
   std::string out;
+  bool metrics = false;
 };
 
 void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
@@ -39,17 +40,23 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
   sim::TrialOptions options;
   options.seed = o.seed;
   options.record_dir = o.record;
+  options.metrics = o.metrics;
   if (!o.camera_calibration.empty())
     options.believed_T_flange_camera = calib::load_camera_calibration(o.camera_calibration).T_flange_camera;
   if (!g.json)
     std::cerr << "trial: scene " << scene.name << ", target '" << scene.target_class << "', policy "
               << config.planner.policy << ", backend " << config.physics.backend << ", seed " << o.seed << "\n";
+  // Opened before the trial so an unwritable path fails at once, not after a minute of simulation.
+  std::ofstream out;
+  if (!o.out.empty()) {
+    out.open(o.out, std::ios::app);
+    if (!out) throw InputError(o.out + ": cannot open for appending (does the folder exist and is it writable?)");
+  }
   const sim::TrialResult result = sim::run_trial(scene, catalog, robot, config, options);
   const std::string line = sim::trial_result_to_json(result);
-  if (!o.out.empty()) {
-    std::ofstream out(o.out, std::ios::app);
-    if (!out) throw InputError(o.out + ": cannot open for appending");
-    out << line << "\n";
+  if (out.is_open()) {
+    out << line << "\n" << std::flush;
+    if (!out) throw InputError(o.out + ": write failed (disk full?)");
   }
   if (g.json) {
     std::cout << line << "\n";
@@ -81,6 +88,8 @@ void register_trial_command(CLI::App& app, const GlobalOptions& global) {
                   "calib.yaml from `nbvgrasp calibrate`: the extrinsic the planner believes")
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", opts->out, "Append the JSON record to this file");
+  cmd->add_flag("--metrics", opts->metrics,
+                "Evaluate the map after every view against mesh ground truth (coverage, semantic precision/recall)");
   cmd->callback([opts, &global] { run_trial_command(*opts, global); });
 }
 

@@ -610,7 +610,7 @@ TEST(Report, RatesAndMeansOfHandmadeRecords) {
   EXPECT_DOUBLE_EQ(top.search_time.mean, 10.0);
   EXPECT_NEAR(top.search_time.std, std::sqrt(2.0), 1e-12);
   const std::string md = report_markdown(r);
-  EXPECT_NE(md.find("| random | 50.0 | 16.7 | 16.7 | 16.7 | 5.83 ± 4.67 | 4.17 ± "), std::string::npos) << md;
+  EXPECT_NE(md.find("| random | 50.0 | 16.7 | 16.7 | 16.7 | 5.83 ± 4.71 | 4.17 ± "), std::string::npos) << md;
   EXPECT_NE(md.find("| top | 50.0 | 0.0 | 50.0 | 0.0 | 1.00 ± 0.00 | 10.00 ± 1.41 | 2 |"), std::string::npos) << md;
   const std::string csv = report_csv(r);
   EXPECT_NE(csv.find("hand,ode,random,6,3,1,1,1,0,50,"), std::string::npos) << csv;

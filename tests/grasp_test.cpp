@@ -1,5 +1,6 @@
 // Tests of the grasp module: the analytic antipodal detector on TSDF maps integrated from exact
-// analytic depth images (per-pixel ray casts against boxes on the table plane z = 0), the registry,
+// analytic depth images (per-pixel ray casts against boxes and cylinders on the table plane z = 0)
+// and from rendered views of a YCB scene, the registry,
 // the semantic grasp filter (eq. 6) and the stability window.
 
 #include <cmath>
@@ -14,11 +15,14 @@
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/geometry.hpp"
+#include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/grasp/antipodal_detector.hpp"
 #include "nbvgrasp/grasp/grasp.hpp"
 #include "nbvgrasp/grasp/grasp_detector.hpp"
 #include "nbvgrasp/grasp/grasp_filter.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
+#include "nbvgrasp/sim/rgbd_renderer.hpp"
+#include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::grasp {
 namespace {
@@ -26,10 +30,36 @@ namespace {
 using Eigen::Vector3d;
 
 // ---------------------------------------------------------------------------------------------------
-// Analytic scenes: axis-aligned boxes resting on the infinite table plane z = 0.
+// Analytic scenes: axis-aligned boxes and vertical cylinders resting on the infinite table plane z
+// = 0.
+
+// Vertical cylinder standing on the table: axis through (x, y), radius r, height h.
+struct Cylinder {
+  double x, y, r, h;
+  // Nearest ray parameter t > 0 of o + t d on the side or the top cap, +inf when missed.
+  double intersect(const Vector3d& o, const Vector3d& d) const {
+    double best = std::numeric_limits<double>::infinity();
+    const double ox = o.x() - x, oy = o.y() - y;
+    const double a = d.x() * d.x() + d.y() * d.y(), b = ox * d.x() + oy * d.y(),
+                 c = ox * ox + oy * oy - r * r;
+    const double disc = b * b - a * c;
+    if (a > 1e-12 && disc >= 0.0) {
+      const double t = (-b - std::sqrt(disc)) / a;
+      const double z = o.z() + t * d.z();
+      if (t > 1e-9 && z >= 0.0 && z <= h) best = t;
+    }
+    if (std::abs(d.z()) > 1e-12) {
+      const double t = (h - o.z()) / d.z();
+      const double px = ox + t * d.x(), py = oy + t * d.y();
+      if (t > 1e-9 && px * px + py * py <= r * r) best = std::min(best, t);
+    }
+    return best;
+  }
+};
 
 struct BoxScene {
   std::vector<Aabb> boxes;
+  std::vector<Cylinder> cylinders = {};  // default: keeps BoxScene{{boxes}} warning-free
 
   // Exact depth along the optical axis: the nearest hit of the pixel's ray (through the integer
   // pixel coordinates) with a box or the table; 0 (no return) where nothing is hit.
@@ -46,6 +76,7 @@ struct BoxScene {
           double t0, t1;
           if (b.intersect_ray(o, d, &t0, &t1) && t0 > 1e-9 && t0 < best) best = t0;
         }
+        for (const Cylinder& cyl : cylinders) best = std::min(best, cyl.intersect(o, d));
         if (std::isfinite(best)) depth.at(u, v) = static_cast<float>(best);
       }
     return depth;
@@ -294,6 +325,74 @@ TEST(AntipodalDetector, GraspsOnlyAcrossTheNarrowSideOfALongBox) {
         << "closing " << g.closing().transpose();
     EXPECT_LT(g.width, 0.06);
   }
+}
+
+// A soup-can-sized cylinder: every grasp good enough for the filter closes through (near) the axis,
+// where the contact normals are antipodal; a chord 1 cm off the axis already tilts them by 17 deg.
+TEST(AntipodalDetector, GraspsOnACylinderCloseThroughItsAxis) {
+  BoxScene scene;
+  scene.cylinders.push_back({0.5, 0.0, 0.033, 0.10});
+  const auto tsdf = integrate(scene, top_views());
+  AntipodalDetector det;
+  const auto grasps = det.detect(tsdf);
+  int good = 0;
+  for (const Grasp& g : grasps) {
+    if (g.quality <= config().grasp.quality_threshold) continue;
+    ++good;
+    // Distance from the axis to the closing line, in the horizontal plane for horizontal closings.
+    const Vector3d axis_point(0.5, 0.0, g.position().z());
+    const Vector3d rel = axis_point - g.position();
+    const double offset = (rel - rel.dot(g.closing()) * g.closing()).norm();
+    EXPECT_LT(offset, 0.006) << "grasp at " << g.position().transpose() << " closing "
+                             << g.closing().transpose() << " q " << g.quality;
+    EXPECT_NEAR(g.width, 0.066, 2 * voxel());
+  }
+  EXPECT_GT(good, 0);
+}
+
+// The YCB scene data/scenes/occluded_soup_can.json (six objects, the upright tomato soup can as the
+// target) rendered by sim::RgbdRenderer from six hemisphere views: the detector finds a grasp above
+// tau_q on the can, across its diameter, and every such grasp closes within 6 mm of the can's axis
+// (the mesh is centred on its COM, which lies on the axis).
+TEST(AntipodalDetector, YcbSoupCanGraspsCloseAcrossItsDiameter) {
+  const ObjectCatalog catalog =
+      ObjectCatalog::load(std::string(NBVGRASP_TEST_DATA_DIR) + "/objects/catalog.json");
+  const sim::Scene scene = sim::load_scene(
+      std::string(NBVGRASP_TEST_DATA_DIR) + "/scenes/occluded_soup_can.json", catalog);
+  const sim::SceneObject& can = scene.objects.at(scene.target_index);
+  Aabb mesh_box;
+  for (const Vector3d& v : catalog.render_mesh(can.id).vertices) mesh_box.extend(v);
+  const double diameter = mesh_box.extents().x();
+  const sim::RgbdRenderer renderer(scene, catalog);
+  perception::TsdfVolume tsdf(config());
+  const auto& cam = config().camera;
+  for (const auto& [az, el] : {std::pair{180.0, 40.0},
+                               {120.0, 60.0},
+                               {240.0, 60.0},
+                               {0.0, 90.0},
+                               {300.0, 45.0},
+                               {30.0, 45.0}}) {
+    const Pose T = view(az, el);
+    const sim::RgbdFrame f =
+        renderer.render(T, cam.intrinsics, cam.near, cam.far, sim::RenderChannels::kDepthInstance);
+    tsdf.integrate(f.depth, f.intrinsics, T, config().tsdf.max_depth);
+  }
+  const Vector3d axis = can.T_world_object.translation();
+  AntipodalDetector det;
+  int good = 0;
+  for (const Grasp& g : det.detect(tsdf)) {
+    const Vector3d p = g.position();
+    if ((p - axis).head<2>().norm() > 0.5 * diameter ||
+        g.quality <= config().grasp.quality_threshold)
+      continue;
+    ++good;
+    const Vector3d rel = Vector3d(axis.x(), axis.y(), p.z()) - p;
+    EXPECT_LT((rel - rel.dot(g.closing()) * g.closing()).norm(), 0.006)
+        << "grasp at " << p.transpose() << " closing " << g.closing().transpose() << " q "
+        << g.quality;
+    EXPECT_NEAR(g.width, diameter, 2 * voxel());
+  }
+  EXPECT_GT(good, 0);
 }
 
 // Every side of a 9 x 9 x 5 cm box exceeds the 8 cm stroke except the height, and closing across

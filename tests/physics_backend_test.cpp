@@ -14,6 +14,7 @@
 #include "nbvgrasp/sim/grasp_executor.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
+#include "nbvgrasp/sim/scene_generator.hpp"
 #include "physics_test_util.hpp"
 
 namespace nbvgrasp {
@@ -100,8 +101,13 @@ TEST_P(PhysicsBackendTest, DroppedYcbObjectComesToRestOnTheTable) {
     Pose T = test::make_pose({0.5, 0.0, 0.03 - info.bbox_min.z()}, 0.7);
     T.linear() = T.linear() * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
     auto b = make(test::one_object_scene(id, T));
-    const double t = time_to_rest(*b, 2.0);
-    ASSERT_GT(t, 0.0) << "not at rest within 2 s";
+    // Simbody: 3 s. The mustard bottle, dropped tilted, rocks on its rim; Simbody's compliant
+    // contact only loses that energy through Hunt-Crossley damping and the rolling resistance, and
+    // it rests after about 2.6 s (ODE's velocity-level contacts, inelastic by construction: 1.5 s);
+    // both end within 1 mm of the same pose (docs/ENGINES.md).
+    const double max_time = GetParam() == "simbody" ? 3.0 : 2.0;
+    const double t = time_to_rest(*b, max_time);
+    ASSERT_GT(t, 0.0) << "not at rest within " << max_time << " s";
     EXPECT_GT(lowest_z(*b, 0, id), -0.002);
   }
 }
@@ -204,9 +210,11 @@ TEST_P(PhysicsBackendTest, JointLimitsAreNeverExceeded) {
   ArmJoints dq;
   dq << 2.0, 0.0, 2.0, -2.0, 2.0, 2.0, 2.0;
   auto check = [&](const char* phase) {
-    ASSERT_TRUE(sim::touching(b->contacts(), b->table_body()) ==
-                std::vector<sim::BodyHandle>{b->object_body(0)})
-        << phase << ": the arm touched the table";
+    // Only robot bodies matter here (Simbody's compliant contact lets the resting box lose contact
+    // for a step now and then, micrometres above the table, while the arm swings).
+    for (sim::BodyHandle h : sim::touching(b->contacts(), b->table_body()))
+      ASSERT_EQ(h, b->object_body(0))
+          << phase << ": " << b->bodies()[h].name << " touched the table";
     ASSERT_TRUE(model_->within_limits(b->joint_positions(), 1e-3))
         << phase << ": t = " << b->time() << " q = " << b->joint_positions().transpose();
   };
@@ -241,6 +249,45 @@ TEST_P(PhysicsBackendTest, BlowUpIsReportedAsPhysicsError) {
   EXPECT_FALSE(b->healthy());
   EXPECT_NE(b->health_message().find("box5"), std::string::npos) << b->health_message();
   EXPECT_THROW(b->step(0.01), PhysicsError);
+}
+
+TEST_P(PhysicsBackendTest, AbsurdForceIsABlowUpReportedAsPhysicsError) {
+  // Fault injection (issue 12): 1e6 N on a 0.3 kg box accelerates it past the 20 m/s speed bound
+  // within the first internal step; the engine must notice and stop, naming the body.
+  auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.025})));
+  b->step(0.02);
+  b->apply_object_wrench(0, Eigen::Vector3d(0.0, 1e6, 1e6), Eigen::Vector3d::Zero());
+  EXPECT_THROW(b->step(0.01), PhysicsError);
+  EXPECT_FALSE(b->healthy());
+  EXPECT_NE(b->health_message().find("box5"), std::string::npos) << b->health_message();
+  EXPECT_THROW(b->step(0.01), PhysicsError);
+}
+
+TEST_P(PhysicsBackendTest, NanStateIsReportedAsPhysicsError) {
+  sim::Scene s = test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.025}));
+  s.objects.push_back({"box5_light", test::make_pose({0.5, 0.2, 0.025})});
+  auto b = make(s);
+  b->step(0.02);
+  b->inject_nan_velocity(1);
+  EXPECT_THROW(b->step(0.01), PhysicsError);
+  EXPECT_FALSE(b->healthy());
+  EXPECT_FALSE(b->health_message().empty());
+  EXPECT_THROW(b->step(0.01), PhysicsError);
+}
+
+TEST_P(PhysicsBackendTest, ExternalForceAcceleratesAnObjectAsNewtonSays) {
+  // A free box above the table, pushed sideways with 0.6 N for 0.1 s: a = F / m = 2 m/s^2 (gravity
+  // acts along z only), so v_y = 0.2 m/s; the wrench lasts for that step() call only.
+  auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.5})));
+  b->apply_object_wrench(0, Eigen::Vector3d(0.0, 0.6, 0.0), Eigen::Vector3d::Zero());
+  b->step(0.1);
+  EXPECT_NEAR(b->body_linear_velocity(b->object_body(0)).y(), 0.2, 0.002);
+  b->step(0.1);
+  EXPECT_NEAR(b->body_linear_velocity(b->object_body(0)).y(), 0.2, 0.002) << "the force stopped";
+  EXPECT_THROW(b->apply_object_wrench(0, Eigen::Vector3d(NAN, 0, 0), Eigen::Vector3d::Zero()),
+               InputError);
+  EXPECT_THROW(b->apply_object_wrench(5, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()),
+               InputError);
 }
 
 TEST_P(PhysicsBackendTest, UnknownObjectIdIsAClearError) {
@@ -370,10 +417,112 @@ TEST_P(GraspExecutionTest, SameInputsGiveTheSameOutcome) {
   EXPECT_EQ(final_a.matrix(), backend_->object_pose(0).matrix());
 }
 
-INSTANTIATE_TEST_SUITE_P(Engines, GraspExecutionTest, ::testing::Values(std::string("ode")),
+INSTANTIATE_TEST_SUITE_P(Engines, GraspExecutionTest,
+                         ::testing::Values(std::string("ode"), std::string("simbody")),
                          [](const ::testing::TestParamInfo<std::string>& info) {
                            return info.param;
                          });
+
+// ---- scene generation (settled by each engine) ----
+
+class SceneGenerationTest : public PhysicsBackendTest {
+ protected:
+  sim::GeneratedScene generate(const std::string& kind, std::uint64_t seed) {
+    sim::SceneGeneratorOptions o;
+    o.kind = kind;
+    o.backend = GetParam();
+    const sim::SceneGenerator generator(*catalog_, Config(), o);
+    return generator.generate(seed);
+  }
+  void expect_valid(const sim::GeneratedScene& g) {
+    const sim::Scene& s = g.scene;
+    ASSERT_GE(s.objects.size(), 4u);
+    ASSERT_LE(s.objects.size(), 8u);
+    ASSERT_GE(s.target_index, 0);
+    EXPECT_TRUE(catalog_->get(s.objects[s.target_index].id).graspable);
+    EXPECT_EQ(s.target_class, catalog_->get(s.objects[s.target_index].id).class_name);
+    EXPECT_GE(s.occlusion, 0.7);
+    const WorkspaceConfig w;
+    for (const auto& o : s.objects) {
+      const Eigen::Vector3d p = o.T_world_object.translation();
+      EXPECT_TRUE(p.x() >= w.origin.x() && p.x() <= w.origin.x() + w.size &&
+                  p.y() >= w.origin.y() && p.y() <= w.origin.y() + w.size)
+          << o.id << " at " << p.transpose();
+    }
+    // The measured occlusion is reproducible from the file's poses.
+    EXPECT_DOUBLE_EQ(
+        sim::initial_view_occlusion(s, *catalog_, Config(), s.target_index, 1000, s.seed),
+        s.occlusion);
+    // Settled: loaded again, nothing moves by more than 2 mm in 0.5 s.
+    auto b = make(s);
+    b->step(0.5);
+    for (int i = 0; i < b->num_objects(); ++i)
+      EXPECT_LT(translation_distance(b->object_pose(i), s.objects[i].T_world_object), 0.002)
+          << s.objects[i].id;
+  }
+};
+
+TEST_P(SceneGenerationTest, PackedSceneIsSettledAndItsTargetOccluded) {
+  const auto g = generate("packed", 7);
+  expect_valid(g);
+  // Packed objects start upright: most stay upright (z axis within 30 degrees of vertical).
+  int upright = 0;
+  for (const auto& o : g.scene.objects)
+    upright += o.T_world_object.linear()(2, 2) > std::cos(M_PI / 6);
+  EXPECT_GE(upright, static_cast<int>(g.scene.objects.size()) / 2);
+}
+
+TEST_P(SceneGenerationTest, PileSceneIsSettledAndItsTargetOccluded) {
+  expect_valid(generate("pile", 3));
+}
+
+TEST_P(SceneGenerationTest, SameSeedGivesTheIdenticalScene) {
+  const auto a = generate("packed", 11);
+  const auto b = generate("packed", 11);
+  EXPECT_EQ(sim::scene_to_json(a.scene), sim::scene_to_json(b.scene));
+  EXPECT_EQ(a.attempts, b.attempts);
+  const auto c = generate("packed", 12);
+  EXPECT_NE(sim::scene_to_json(a.scene), sim::scene_to_json(c.scene));
+}
+
+// ODE only: experiments always settle their scenes with ODE (SceneGeneratorOptions::backend) so both
+// engines run the same saved scenes; settling piles with Simbody takes minutes per scene on 2 cores,
+// far beyond the test budget. Simbody's settling itself is covered by the resting-object tests above.
+INSTANTIATE_TEST_SUITE_P(Engines, SceneGenerationTest,
+                         ::testing::Values(std::string("ode")),
+                         [](const ::testing::TestParamInfo<std::string>& info) {
+                           return info.param;
+                         });
+
+TEST(SceneOcclusion, CubeAloneMatchesTheHandCountOfVisibleFaces) {
+  // A cube on the table below the initial camera (azimuth 180 deg, elevation 40 deg, at y = 0):
+  // only its top and its -x face are visible, 2 of 6 equal faces, so 4/6 of the surface is
+  // occluded.
+  ObjectCatalog catalog = test::physics_catalog();
+  const Config config;
+  const Eigen::Vector3d c = config.workspace.center();
+  sim::Scene s = test::one_object_scene("box5", test::make_pose({c.x(), 0.0, 0.025}));
+  const double occ = sim::initial_view_occlusion(s, catalog, config, 0, 4000, 1);
+  EXPECT_NEAR(occ, 4.0 / 6.0, 0.02);
+  // A tall box between the camera and the cube hides it completely.
+  test::add_box(&catalog, "wall", Eigen::Vector3d(0.02, 0.2, 0.2), 0.5);
+  s.objects.push_back({"wall", test::make_pose({c.x() - 0.06, 0.0, 0.1})});
+  EXPECT_DOUBLE_EQ(sim::initial_view_occlusion(s, catalog, config, 0, 1000, 1), 1.0);
+}
+
+TEST(SceneGeneratorOptions, BadOptionsAreClearErrors) {
+  ObjectCatalog catalog = test::physics_catalog();
+  sim::SceneGeneratorOptions o;
+  o.kind = "heap";
+  EXPECT_THROW(sim::SceneGenerator(catalog, Config(), o), InputError);
+  o.kind = "packed";
+  o.object_ids = {"no_such_object"};
+  EXPECT_THROW(sim::SceneGenerator(catalog, Config(), o), NotFoundError);
+  o.object_ids.clear();
+  o.min_objects = 5;
+  o.max_objects = 4;
+  EXPECT_THROW(sim::SceneGenerator(catalog, Config(), o), InputError);
+}
 
 TEST(PhysicsRegistry, UnknownBackendListsTheKnownOnes) {
   backends::register_builtin_backends();
@@ -391,7 +540,8 @@ TEST(PhysicsRegistry, UnknownBackendListsTheKnownOnes) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Engines, PhysicsBackendTest, ::testing::Values(std::string("ode")),
+INSTANTIATE_TEST_SUITE_P(Engines, PhysicsBackendTest,
+                         ::testing::Values(std::string("ode"), std::string("simbody")),
                          [](const ::testing::TestParamInfo<std::string>& info) {
                            return info.param;
                          });

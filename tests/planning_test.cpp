@@ -187,13 +187,15 @@ TEST(VoxelRayCaster, RandomRaysMatchTheCrossingOracle) {
 
 TEST(VoxelRayCaster, AutomaticStrideGivesAboutOneRayPerVoxelAtTheWorkingDistance) {
   const PinholeIntrinsics K;
-  // 7.5 mm voxels, fx = 384.2, R_s = 0.45: 6.4 px per voxel -> stride 6 (7.0 mm spacing).
-  EXPECT_EQ(VoxelRayCaster::auto_stride(workspace(), K, 0.45), 6);
+  // 7.5 mm voxels, fx = 384.2, R_s = 0.45: 6.4 px per voxel -> stride 7 (8.2 mm spacing).
+  EXPECT_EQ(VoxelRayCaster::auto_stride(workspace(), K, 0.45), 7);
   const VoxelRayCaster caster(workspace(), K, 0, 0.45);
-  EXPECT_EQ(caster.stride(), 6);
-  EXPECT_LE(caster.stride() * 0.45 / K.fx, workspace().voxel_size());
-  EXPECT_EQ(caster.camera_rays().size(), 107u * 80u);
-  EXPECT_DOUBLE_EQ(caster.ray_pixels().front().x(), 2.5);
+  EXPECT_EQ(caster.stride(), 7);
+  EXPECT_GE(caster.stride() * 0.45 / K.fx, workspace().voxel_size());
+  EXPECT_LT((caster.stride() - 1) * 0.45 / K.fx, workspace().voxel_size());
+  // u = 3, 10, ..., 633 (91 columns); v = 3, ..., 479 (69 rows).
+  EXPECT_EQ(caster.camera_rays().size(), 91u * 69u);
+  EXPECT_DOUBLE_EQ(caster.ray_pixels().front().x(), 3.0);
   for (const auto& r : caster.camera_rays()) EXPECT_NEAR(r.norm(), 1.0, 1e-12);
   EXPECT_EQ(VoxelRayCaster(workspace(), K, 1, 0.45).camera_rays().size(), 640u * 480u);
 }
@@ -259,9 +261,8 @@ TEST(InformationGain, SlabSeenFromTheFrontGivesTheExactRearCountFromBehind) {
   const ViewGain g = ig.evaluate(vs, VoxelBox(), 0.0);
   EXPECT_EQ(g.counted, m.negative_count());
   EXPECT_DOUBLE_EQ(g.geometric, 6400.0 / 64000.0);
-  // From behind the rays cross the unobserved back, the band, the surface (negative to positive:
-  // not a stop) and the free space: they reach the whole grid.
-  EXPECT_EQ(vs.voxels.size(), workspace().voxel_count());
+  // Only voxels that can carry gain are recorded: here exactly the band.
+  EXPECT_EQ(vs.voxels.size(), 6400u);
 }
 
 TEST(InformationGain, EachVoxelCountsOncePerView) {
@@ -280,7 +281,9 @@ TEST(InformationGain, CountingUnobservedVoxelsAddsTheUnseenBack) {
   o.count_unobserved = true;
   InformationGain ig(workspace(), PinholeIntrinsics(), o);
   ig.set_map(m.tsdf);
-  // Layers 24..39 are unobserved: 16 x 1600 voxels, plus the 6400 rear-side voxels.
+  // Layers 24..39 are unobserved: 16 x 1600 voxels, plus the 6400 rear-side voxels. From behind the
+  // rays cross the unobserved back, the band, the surface (negative to positive: not a stop) and
+  // the free space, so they reach all of them.
   EXPECT_EQ(ig.evaluate(ig.visible_set(m.behind), VoxelBox(), 0.0).counted, 25600 + 6400);
   EXPECT_EQ(ig.evaluate(ig.visible_set(m.front), VoxelBox(), 0.0).counted, 0);
 }
@@ -342,7 +345,7 @@ TEST(InformationGain, RejectsAMapOnAnotherGrid) {
 
 TEST(InformationGain, DefaultRaysStillFindMostOfTheBand) {
   const WallMap& m = wall();
-  InformationGain ig(workspace(), PinholeIntrinsics());  // stride 6
+  InformationGain ig(workspace(), PinholeIntrinsics());  // stride 7
   ig.set_map(m.tsdf);
   const ViewGain g = ig.evaluate(ig.visible_set(m.behind), VoxelBox(), 0.0);
   EXPECT_GT(g.counted, 0.9 * 6400);

@@ -1,5 +1,5 @@
-// RgbdRenderer, depth noise and PNG I/O against analytic ground truth: ray-plane, ray-sphere and ray-box
-// intersections computed here independently of the rasterizer.
+// RgbdRenderer, depth noise and PNG I/O against analytic ground truth: ray-plane, ray-sphere and
+// ray-box intersections computed here independently of the rasterizer.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -65,8 +65,8 @@ Eigen::Matrix3d rotation(double angle, const Eigen::Vector3d& axis) {
 }
 
 /// Entry distance of a ray (origin o, direction d) into an oriented box, or nothing.
-std::optional<double> ray_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Pose& T_world_box,
-                              const Eigen::Vector3d& half) {
+std::optional<double> ray_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                              const Pose& T_world_box, const Eigen::Vector3d& half) {
   const Eigen::Vector3d ol = T_world_box.inverse() * o;
   const Eigen::Vector3d dl = T_world_box.linear().transpose() * d;
   double t0 = -1e30, t1 = 1e30;
@@ -128,20 +128,22 @@ TEST(RendererDepth, TiltedTablePlaneMatchesRayPlaneIntersection) {
 }
 
 TEST(RendererDepth, SphereMatchesRaySphereIntersection) {
-  // Radius 5 cm, nearest point 0.45 m from the camera. The mesh is inscribed (vertices on the sphere), so
-  // pixels near the silhouette (ray offset above 0.95 r) are not compared.
+  // Radius 5 cm, nearest point 0.45 m from the camera. The mesh is inscribed (vertices on the
+  // sphere), so pixels near the silhouette (ray offset above 0.95 r) are not compared.
   const double r = 0.05;
-  const World w{[] {
-                  Scene s;
-                  s.objects.push_back({"sphere", make_pose(Eigen::Vector3d(0.5, 0.0, 0.05))});
-                  return s;
-                }(),
-                make_catalog({{"sphere", test::make_sphere(r, 90, 180), Eigen::Vector3d(0.8, 0.2, 0.2)}})};
+  const World w{
+      [] {
+        Scene s;
+        s.objects.push_back({"sphere", make_pose(Eigen::Vector3d(0.5, 0.0, 0.05))});
+        return s;
+      }(),
+      make_catalog({{"sphere", test::make_sphere(r, 90, 180), Eigen::Vector3d(0.8, 0.2, 0.2)}})};
   const RgbdRenderer renderer(w.scene, w.catalog, no_table());
   const PinholeIntrinsics K;
   const Pose T = look_at(Eigen::Vector3d(0.2, -0.2, 0.35), Eigen::Vector3d(0.5, 0.0, 0.05));
   const sim::RgbdFrame f = renderer.render(T, K, 0.1, 2.0);
-  const Eigen::Vector3d c = T.inverse() * Eigen::Vector3d(0.5, 0.0, 0.05);  // centre in the camera frame
+  const Eigen::Vector3d c =
+      T.inverse() * Eigen::Vector3d(0.5, 0.0, 0.05);  // centre in the camera frame
   double max_error = 0;
   int inside = 0;
   for (int v = 0; v < K.height; ++v)
@@ -151,7 +153,8 @@ TEST(RendererDepth, SphereMatchesRaySphereIntersection) {
       const double along = c.dot(d) / dn;
       const double offset = std::sqrt(std::max(0.0, c.squaredNorm() - along * along));
       if (offset < 0.95 * r) {
-        const double t_ray = along - std::sqrt(r * r - offset * offset);  // distance along the unit ray
+        const double t_ray =
+            along - std::sqrt(r * r - offset * offset);  // distance along the unit ray
         const double depth = t_ray / dn;
         ASSERT_EQ(f.instance.at(u, v), sim::object_label(0)) << u << "," << v;
         max_error = std::max(max_error, std::abs(f.depth.at(u, v) - depth));
@@ -165,12 +168,15 @@ TEST(RendererDepth, SphereMatchesRaySphereIntersection) {
 }
 
 TEST(RendererDepth, BoxFacetsAreExactPlanes) {
-  // A box has only planar facets: the rasterized depth must equal the ray-box entry distance to float precision.
+  // A box has only planar facets: the rasterized depth must equal the ray-box entry distance to
+  // float precision.
   const Eigen::Vector3d size(0.12, 0.08, 0.06);
-  const Pose T_box = make_pose(Eigen::Vector3d(0.5, 0.02, 0.08), rotation(0.7, Eigen::Vector3d(1, 2, 3)));
+  const Pose T_box =
+      make_pose(Eigen::Vector3d(0.5, 0.02, 0.08), rotation(0.7, Eigen::Vector3d(1, 2, 3)));
   Scene scene;
   scene.objects.push_back({"box", T_box});
-  const ObjectCatalog catalog = make_catalog({{"box", test::make_box(size), Eigen::Vector3d(0.2, 0.6, 0.3)}});
+  const ObjectCatalog catalog =
+      make_catalog({{"box", test::make_box(size), Eigen::Vector3d(0.2, 0.6, 0.3)}});
   const RgbdRenderer renderer(scene, catalog, no_table());
   const PinholeIntrinsics K;
   const Pose T = look_at(Eigen::Vector3d(0.2, 0.25, 0.4), Eigen::Vector3d(0.5, 0.02, 0.08));
@@ -180,8 +186,10 @@ TEST(RendererDepth, BoxFacetsAreExactPlanes) {
   for (int v = 0; v < K.height; ++v)
     for (int u = 0; u < K.width; ++u) {
       const Eigen::Vector3d d = T.linear() * K.ray(u, v);
-      const auto grown = ray_box(T.translation(), d, T_box, 0.5 * size + Eigen::Vector3d::Constant(1e-5));
-      const auto shrunk = ray_box(T.translation(), d, T_box, 0.5 * size - Eigen::Vector3d::Constant(1e-5));
+      const auto grown =
+          ray_box(T.translation(), d, T_box, 0.5 * size + Eigen::Vector3d::Constant(1e-5));
+      const auto shrunk =
+          ray_box(T.translation(), d, T_box, 0.5 * size - Eigen::Vector3d::Constant(1e-5));
       if (!grown) {
         ASSERT_EQ(f.instance.at(u, v), sim::kBackgroundLabel) << u << "," << v;
       } else if (shrunk) {
@@ -202,7 +210,8 @@ TEST(RendererDepth, BackProjectedDepthLiesOnTheSurface) {
   const Eigen::Vector3d size(0.2, 0.2, 0.05);
   Scene scene;
   scene.objects.push_back({"slab", make_pose(Eigen::Vector3d(0.5, 0.0, 0.025))});
-  const ObjectCatalog catalog = make_catalog({{"slab", test::make_box(size), Eigen::Vector3d(0.5, 0.5, 0.5)}});
+  const ObjectCatalog catalog =
+      make_catalog({{"slab", test::make_box(size), Eigen::Vector3d(0.5, 0.5, 0.5)}});
   const RgbdRenderer renderer(scene, catalog, no_table());
   const PinholeIntrinsics K;
   const Pose T = look_at(Eigen::Vector3d(0.3, 0.15, 0.45), Eigen::Vector3d(0.52, -0.01, 0.05));
@@ -221,17 +230,21 @@ TEST(RendererDepth, BackProjectedDepthLiesOnTheSurface) {
   EXPECT_LT(max_distance, 1e-5);
 }
 
-// --- coverage and the pixel-centre convention -----------------------------------------------------
+// --- coverage and the pixel-centre convention
+// -----------------------------------------------------
 
 TEST(RendererInstance, BoxBehindBoxHiddenExactlyWhereGeometrySays) {
   const Eigen::Vector3d front_size(0.05, 0.06, 0.18), back_size(0.1, 0.12, 0.1);
-  const Pose T_front = make_pose(Eigen::Vector3d(0.45, 0.0, 0.09), rotation(0.2, Eigen::Vector3d::UnitZ()));
-  const Pose T_back = make_pose(Eigen::Vector3d(0.6, 0.03, 0.05), rotation(-0.4, Eigen::Vector3d::UnitZ()));
+  const Pose T_front =
+      make_pose(Eigen::Vector3d(0.45, 0.0, 0.09), rotation(0.2, Eigen::Vector3d::UnitZ()));
+  const Pose T_back =
+      make_pose(Eigen::Vector3d(0.6, 0.03, 0.05), rotation(-0.4, Eigen::Vector3d::UnitZ()));
   Scene scene;
   scene.objects.push_back({"front", T_front});
   scene.objects.push_back({"back", T_back});
-  const ObjectCatalog catalog = make_catalog({{"front", test::make_box(front_size), Eigen::Vector3d(1, 0, 0)},
-                                              {"back", test::make_box(back_size), Eigen::Vector3d(0, 0, 1)}});
+  const ObjectCatalog catalog =
+      make_catalog({{"front", test::make_box(front_size), Eigen::Vector3d(1, 0, 0)},
+                    {"back", test::make_box(back_size), Eigen::Vector3d(0, 0, 1)}});
   const RgbdRenderer renderer(scene, catalog);
   const PinholeIntrinsics K;
   const Pose T = look_at(Eigen::Vector3d(0.15, -0.02, 0.3), Eigen::Vector3d(0.55, 0.0, 0.06));
@@ -241,8 +254,10 @@ TEST(RendererInstance, BoxBehindBoxHiddenExactlyWhereGeometrySays) {
   for (int v = 0; v < K.height; ++v)
     for (int u = 0; u < K.width; ++u) {
       const Eigen::Vector3d o = T.translation(), d = T.linear() * K.ray(u, v);
-      const auto front_in = ray_box(o, d, T_front, 0.5 * front_size - Eigen::Vector3d::Constant(eps));
-      const auto front_out = ray_box(o, d, T_front, 0.5 * front_size + Eigen::Vector3d::Constant(eps));
+      const auto front_in =
+          ray_box(o, d, T_front, 0.5 * front_size - Eigen::Vector3d::Constant(eps));
+      const auto front_out =
+          ray_box(o, d, T_front, 0.5 * front_size + Eigen::Vector3d::Constant(eps));
       const auto back_in = ray_box(o, d, T_back, 0.5 * back_size - Eigen::Vector3d::Constant(eps));
       const auto back_out = ray_box(o, d, T_back, 0.5 * back_size + Eigen::Vector3d::Constant(eps));
       const std::uint16_t got = f.instance.at(u, v);
@@ -267,20 +282,24 @@ struct TopFaceView {
   Eigen::Vector2d centre;                // projected face centre
 };
 
-// A 12 x 10 cm box top face seen from straight above at 0.5 m, yawed 7 deg so its edges are slanted.
+// A 12 x 10 cm box top face seen from straight above at 0.5 m, yawed 7 deg so its edges are
+// slanted.
 TopFaceView render_top_face() {
   const Eigen::Vector3d size(0.12, 0.1, 0.05);
-  const Pose T_box = make_pose(Eigen::Vector3d(0.5, 0.0, 0.025), rotation(deg_to_rad(7.0), Eigen::Vector3d::UnitZ()));
+  const Pose T_box = make_pose(Eigen::Vector3d(0.5, 0.0, 0.025),
+                               rotation(deg_to_rad(7.0), Eigen::Vector3d::UnitZ()));
   Scene scene;
   scene.objects.push_back({"box", T_box});
-  const ObjectCatalog catalog = make_catalog({{"box", test::make_box(size), Eigen::Vector3d(0.5, 0.5, 0.5)}});
+  const ObjectCatalog catalog =
+      make_catalog({{"box", test::make_box(size), Eigen::Vector3d(0.5, 0.5, 0.5)}});
   const RgbdRenderer renderer(scene, catalog, no_table());
   const PinholeIntrinsics K;
   const Pose T = look_down(Eigen::Vector3d(0.5137, 0.0071, 0.55));
   TopFaceView view;
   view.frame = renderer.render(T, K, 0.1, 2.0);
   const Pose T_camera_world = T.inverse();
-  for (const auto& c : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)})
+  for (const auto& c : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1),
+                        Eigen::Vector2d(-1, 1)})
     view.corners.push_back(
         K.project(T_camera_world * (T_box * Eigen::Vector3d(c.x() * 0.06, c.y() * 0.05, 0.025))));
   view.centre = K.project(T_camera_world * (T_box * Eigen::Vector3d(0, 0, 0.025)));
@@ -288,8 +307,8 @@ TopFaceView render_top_face() {
 }
 
 TEST(RendererPixels, MaskCentroidIsProjectedCentre) {
-  // Pixel (u, v) samples the ray through integer coordinates: a half-pixel convention error would move
-  // the centroid of a large mask by 0.5 px.
+  // Pixel (u, v) samples the ray through integer coordinates: a half-pixel convention error would
+  // move the centroid of a large mask by 0.5 px.
   const TopFaceView view = render_top_face();
   double su = 0, sv = 0;
   int n = 0;
@@ -306,16 +325,20 @@ TEST(RendererPixels, MaskCentroidIsProjectedCentre) {
 }
 
 TEST(RendererPixels, RenderedCornerRoundTripsWithinHalfPixel) {
-  // Locate the top-left corner of the rendered face from the mask alone: fit its two slanted edges to the
-  // coverage transitions (edge at first covered pixel - 0.5), intersect, and compare with the projection.
+  // Locate the top-left corner of the rendered face from the mask alone: fit its two slanted edges
+  // to the coverage transitions (edge at first covered pixel - 0.5), intersect, and compare with
+  // the projection.
   const TopFaceView view = render_top_face();
   const auto& mask = view.frame.instance;
-  const auto covered = [&](int u, int v) { return mask.contains(u, v) && mask.at(u, v) == sim::object_label(0); };
+  const auto covered = [&](int u, int v) {
+    return mask.contains(u, v) && mask.at(u, v) == sim::object_label(0);
+  };
   // Corner with the smallest u + v and its neighbours.
   int c = 0;
   for (int i = 1; i < 4; ++i)
     if (view.corners[i].sum() < view.corners[c].sum()) c = i;
-  const Eigen::Vector2d C = view.corners[c], A = view.corners[(c + 1) % 4], B = view.corners[(c + 3) % 4];
+  const Eigen::Vector2d C = view.corners[c], A = view.corners[(c + 1) % 4],
+                        B = view.corners[(c + 3) % 4];
   const Eigen::Vector2d horizontal = std::abs((A - C).x()) > std::abs((B - C).x()) ? A : B;
   const Eigen::Vector2d vertical = horizontal == A ? B : A;
 
@@ -333,12 +356,14 @@ TEST(RendererPixels, RenderedCornerRoundTripsWithinHalfPixel) {
     return Eigen::Vector2d(a, (sy - a * sx) / n);
   };
   std::vector<Eigen::Vector2d> top, left;
-  for (int u = static_cast<int>(C.x() + 0.2 * (horizontal - C).x()); u <= static_cast<int>(C.x() + 0.8 * (horizontal - C).x()); ++u) {
+  for (int u = static_cast<int>(C.x() + 0.2 * (horizontal - C).x());
+       u <= static_cast<int>(C.x() + 0.8 * (horizontal - C).x()); ++u) {
     int v = static_cast<int>(std::min(C.y(), horizontal.y())) - 3;
     while (!covered(u, v) && v < mask.height) ++v;
     top.emplace_back(u, v - 0.5);
   }
-  for (int v = static_cast<int>(C.y() + 0.2 * (vertical - C).y()); v <= static_cast<int>(C.y() + 0.8 * (vertical - C).y()); ++v) {
+  for (int v = static_cast<int>(C.y() + 0.2 * (vertical - C).y());
+       v <= static_cast<int>(C.y() + 0.8 * (vertical - C).y()); ++v) {
     int u = static_cast<int>(std::min(C.x(), vertical.x())) - 3;
     while (!covered(u, v) && u < mask.width) ++u;
     left.emplace_back(v, u - 0.5);
@@ -350,15 +375,17 @@ TEST(RendererPixels, RenderedCornerRoundTripsWithinHalfPixel) {
   // Intersection: u = l0 (t0 u + t1) + l1.
   const double u = (l[0] * t[1] + l[1]) / (1 - l[0] * t[0]);
   const double v = t[0] * u + t[1];
-  EXPECT_LT((Eigen::Vector2d(u, v) - C).norm(), 0.5) << "rendered corner " << u << "," << v << " projected " << C.transpose();
+  EXPECT_LT((Eigen::Vector2d(u, v) - C).norm(), 0.5)
+      << "rendered corner " << u << "," << v << " projected " << C.transpose();
 }
 
 // --- behaviour -----------------------------------------------------------------------------------
 
 World two_boxes() {
   World w;
-  w.catalog = make_catalog({{"a", test::make_box(Eigen::Vector3d(0.06, 0.06, 0.1)), Eigen::Vector3d(0.9, 0.1, 0.1)},
-                            {"b", test::make_sphere(0.04, 16, 32), Eigen::Vector3d(0.1, 0.8, 0.1)}});
+  w.catalog = make_catalog(
+      {{"a", test::make_box(Eigen::Vector3d(0.06, 0.06, 0.1)), Eigen::Vector3d(0.9, 0.1, 0.1)},
+       {"b", test::make_sphere(0.04, 16, 32), Eigen::Vector3d(0.1, 0.8, 0.1)}});
   w.scene.objects.push_back({"a", make_pose(Eigen::Vector3d(0.45, -0.05, 0.05))});
   w.scene.objects.push_back({"b", make_pose(Eigen::Vector3d(0.55, 0.05, 0.04))});
   return w;
@@ -371,7 +398,8 @@ TEST(RendererBehaviour, RenderIsBitIdenticalAcrossCalls) {
   const RgbdRenderer renderer(w.scene, w.catalog);
   const sim::RgbdFrame a = renderer.render(kView, PinholeIntrinsics(), 0.1, 2.0);
   const sim::RgbdFrame b = renderer.render(kView, PinholeIntrinsics(), 0.1, 2.0);
-  EXPECT_EQ(0, std::memcmp(a.depth.data.data(), b.depth.data.data(), a.depth.data.size() * sizeof(float)));
+  EXPECT_EQ(0, std::memcmp(a.depth.data.data(), b.depth.data.data(),
+                           a.depth.data.size() * sizeof(float)));
   EXPECT_EQ(a.instance.data, b.instance.data);
   EXPECT_EQ(a.rgb.data, b.rgb.data);
 }
@@ -379,14 +407,16 @@ TEST(RendererBehaviour, RenderIsBitIdenticalAcrossCalls) {
 TEST(RendererBehaviour, SetObjectPoseEqualsSceneWithThatPose) {
   World w = two_boxes();
   RgbdRenderer moved(w.scene, w.catalog);
-  const Pose p = make_pose(Eigen::Vector3d(0.5, 0.08, 0.05), rotation(0.5, Eigen::Vector3d::UnitZ()));
+  const Pose p =
+      make_pose(Eigen::Vector3d(0.5, 0.08, 0.05), rotation(0.5, Eigen::Vector3d::UnitZ()));
   moved.set_object_pose(0, p);
   w.scene.objects[0].T_world_object = p;
   const RgbdRenderer fresh(w.scene, w.catalog);
   const PinholeIntrinsics K;
   const sim::RgbdFrame a = moved.render(kView, K, 0.1, 2.0), b = fresh.render(kView, K, 0.1, 2.0);
   EXPECT_EQ(a.instance.data, b.instance.data);
-  EXPECT_EQ(0, std::memcmp(a.depth.data.data(), b.depth.data.data(), a.depth.data.size() * sizeof(float)));
+  EXPECT_EQ(0, std::memcmp(a.depth.data.data(), b.depth.data.data(),
+                           a.depth.data.size() * sizeof(float)));
   EXPECT_TRUE(moved.object_pose(0).isApprox(p));
 }
 
@@ -395,13 +425,15 @@ TEST(RendererBehaviour, ConcurrentRendersMatchSerial) {
   const RgbdRenderer renderer(w.scene, w.catalog);
   const PinholeIntrinsics K;
   std::vector<Pose> views;
-  for (int i = 0; i < 8; ++i) views.push_back(hemisphere_view(Eigen::Vector3d(0.5, 0, 0.1), 0.45, 0.7 * i, 0.6));
+  for (int i = 0; i < 8; ++i)
+    views.push_back(hemisphere_view(Eigen::Vector3d(0.5, 0, 0.1), 0.45, 0.7 * i, 0.6));
   std::vector<sim::RgbdFrame> serial, parallel(views.size());
   for (const auto& v : views) serial.push_back(renderer.render(v, K, 0.1, 2.0));
   std::vector<std::thread> threads;
   for (int t = 0; t < 4; ++t)
     threads.emplace_back([&, t] {
-      for (std::size_t i = static_cast<std::size_t>(t); i < views.size(); i += 4) parallel[i] = renderer.render(views[i], K, 0.1, 2.0);
+      for (std::size_t i = static_cast<std::size_t>(t); i < views.size(); i += 4)
+        parallel[i] = renderer.render(views[i], K, 0.1, 2.0);
     });
   for (auto& t : threads) t.join();
   for (std::size_t i = 0; i < views.size(); ++i) {
@@ -411,7 +443,8 @@ TEST(RendererBehaviour, ConcurrentRendersMatchSerial) {
 }
 
 TEST(RendererBehaviour, NearPlaneClipsTheTable) {
-  // Grazing view from 4 cm above the table: the table crosses the near plane and reaches behind the camera.
+  // Grazing view from 4 cm above the table: the table crosses the near plane and reaches behind the
+  // camera.
   const ObjectCatalog catalog;
   const RgbdRenderer renderer(Scene{}, catalog);
   const PinholeIntrinsics K;
@@ -443,8 +476,10 @@ TEST(RendererBehaviour, BeyondFarIsNoReturn) {
   const RgbdRenderer renderer(w.scene, w.catalog);
   const sim::RgbdFrame f = renderer.render(kView, PinholeIntrinsics(), 0.1, 0.3);
   for (std::size_t i = 0; i < f.depth.data.size(); ++i) {
-    if (f.depth.data[i] == 0.0f) EXPECT_EQ(f.instance.data[i], sim::kBackgroundLabel);
-    else EXPECT_LE(f.depth.data[i], 0.3f * (1 + 1e-6f));
+    if (f.depth.data[i] == 0.0f)
+      EXPECT_EQ(f.instance.data[i], sim::kBackgroundLabel);
+    else
+      EXPECT_LE(f.depth.data[i], 0.3f * (1 + 1e-6f));
   }
 }
 
@@ -453,7 +488,8 @@ TEST(RendererBehaviour, FlatShadingUsesCatalogColour) {
   const Eigen::Vector3d color(0.8, 0.4, 0.2);
   Scene scene;
   scene.objects.push_back({"box", make_pose(Eigen::Vector3d(0.5, 0.0, 0.05))});
-  const ObjectCatalog catalog = make_catalog({{"box", test::make_box(Eigen::Vector3d(0.1, 0.1, 0.1)), color}});
+  const ObjectCatalog catalog =
+      make_catalog({{"box", test::make_box(Eigen::Vector3d(0.1, 0.1, 0.1)), color}});
   const RgbdRenderer renderer(scene, catalog);
   PinholeIntrinsics K;
   K.cx = 320;
@@ -469,7 +505,8 @@ TEST(RendererBehaviour, FlatShadingUsesCatalogColour) {
 TEST(RendererBehaviour, DepthInstanceChannelsSkipRgb) {
   const World w = two_boxes();
   const RgbdRenderer renderer(w.scene, w.catalog);
-  const sim::RgbdFrame a = renderer.render(kView, PinholeIntrinsics(), 0.1, 2.0, sim::RenderChannels::kDepthInstance);
+  const sim::RgbdFrame a =
+      renderer.render(kView, PinholeIntrinsics(), 0.1, 2.0, sim::RenderChannels::kDepthInstance);
   const sim::RgbdFrame b = renderer.render(kView, PinholeIntrinsics(), 0.1, 2.0);
   EXPECT_TRUE(a.rgb.empty());
   EXPECT_EQ(a.instance.data, b.instance.data);
@@ -529,13 +566,15 @@ TEST(DepthNoise, SameSeedSameNoise) {
 }
 
 TEST(DepthNoise, DexMatchesGammaFactorAndSmoothedField) {
-  // Model: d' = g d + n, g ~ Gamma(1000, 0.001) (mean 1, std 0.0316), n = bilinear upsampling (factor 4)
-  // of i.i.d. N(0, 5 mm): per-pixel variance sigma^2 (a^2 + (1 - a)^2)(b^2 + (1 - b)^2) with the bilinear
-  // weights a, b of the pixel. Estimate g per image from the image mean (the field averages out).
+  // Model: d' = g d + n, g ~ Gamma(1000, 0.001) (mean 1, std 0.0316), n = bilinear upsampling
+  // (factor 4) of i.i.d. N(0, 5 mm): per-pixel variance sigma^2 (a^2 + (1 - a)^2)(b^2 + (1 - b)^2)
+  // with the bilinear weights a, b of the pixel. Estimate g per image from the image mean (the
+  // field averages out).
   const double z = 0.5, sigma = 0.005;
   const NoisePlane p = plane_at(z);
   const int w = p.K.width, h = p.K.height;
-  // Expected field variance, averaged over pixels (weights from the cv::resize INTER_LINEAR mapping).
+  // Expected field variance, averaged over pixels (weights from the cv::resize INTER_LINEAR
+  // mapping).
   auto weight_factor = [](int dst, int n_dst, int n_src) {
     double s = std::max(0.0, (dst + 0.5) * n_src / n_dst - 0.5);
     double a = s - std::floor(s);
@@ -544,7 +583,8 @@ TEST(DepthNoise, DexMatchesGammaFactorAndSmoothedField) {
   };
   double field_var = 0;
   for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) field_var += weight_factor(u, w, w / 4) * weight_factor(v, h, h / 4);
+    for (int u = 0; u < w; ++u)
+      field_var += weight_factor(u, w, w / 4) * weight_factor(v, h, h / 4);
   field_var *= sigma * sigma / (w * h);
 
   Rng rng = make_rng(11, "noise");
@@ -576,7 +616,8 @@ TEST(DepthNoise, DexMatchesGammaFactorAndSmoothedField) {
 }
 
 TEST(DepthNoise, StereoMatchesDisparityModel) {
-  // sigma_z = z^2 * 0.08 / (fx * 0.05); with 1 mm rounding the std is sqrt(sigma_z^2 + (1 mm)^2 / 12).
+  // sigma_z = z^2 * 0.08 / (fx * 0.05); with 1 mm rounding the std is sqrt(sigma_z^2 + (1 mm)^2 /
+  // 12).
   const double z = 1.0;
   const NoisePlane p = plane_at(z);
   const double sigma_z = z * z * 0.08 / (p.K.fx * 0.05);
@@ -696,7 +737,8 @@ TEST(ImageIo, ErrorsNameTheFile) {
     EXPECT_NE(std::string(e.what()).find("16-bit single-channel"), std::string::npos) << e.what();
   }
   std::filesystem::remove(path);
-  EXPECT_THROW(sim::write_depth_png_mm("/nonexistent/dir/d.png", DepthImage(2, 2, 1.0f)), InputError);
+  EXPECT_THROW(sim::write_depth_png_mm("/nonexistent/dir/d.png", DepthImage(2, 2, 1.0f)),
+               InputError);
 }
 
 }  // namespace

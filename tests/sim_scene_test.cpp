@@ -53,7 +53,8 @@ Scene make_scene() {
   s.name = "two objects";
   s.objects.push_back({"box", pose(0.45, -0.05, 0.02, 0.3)});
   Pose tilted = pose(0.55, 0.04, 0.05);
-  tilted.linear() = Eigen::AngleAxisd(1.0 / 3.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  tilted.linear() =
+      Eigen::AngleAxisd(1.0 / 3.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   s.objects.push_back({"ball", tilted});
   s.target_index = 1;
   s.target_class = "test ball";
@@ -77,7 +78,8 @@ std::string one_object(const std::string& object_json, const std::string& extra 
   return "{\"name\": \"t\"" + extra + ", \"objects\": [" + object_json + "]}";
 }
 
-const char* kGoodBox = R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, 0, 1]}})";
+const char* kGoodBox =
+    R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, 0, 1]}})";
 
 TEST(SceneJson, RoundTripPreservesEveryField) {
   const ObjectCatalog catalog = make_catalog();
@@ -94,7 +96,8 @@ TEST(SceneJson, RoundTripPreservesEveryField) {
     // Positions are written with round-trip precision: exact.
     EXPECT_EQ(r.objects[i].T_world_object.translation(), s.objects[i].T_world_object.translation());
     // Rotations go through a quaternion: equal to rounding.
-    EXPECT_LT((r.objects[i].T_world_object.linear() - s.objects[i].T_world_object.linear()).norm(), 1e-15);
+    EXPECT_LT((r.objects[i].T_world_object.linear() - s.objects[i].T_world_object.linear()).norm(),
+              1e-15);
   }
 }
 
@@ -111,8 +114,9 @@ TEST(SceneJson, NumbersAreShortestRoundTrip) {
 
 TEST(SceneJson, KeysInFixedOrder) {
   const std::string json = sim::scene_to_json(make_scene());
-  const char* keys[] = {"\"format\"", "\"name\"", "\"seed\"", "\"target_index\"", "\"target_class\"", "\"occlusion\"",
-                        "\"objects\"", "\"id\"", "\"pose\"", "\"position\"", "\"quaternion\""};
+  const char* keys[] = {"\"format\"",       "\"name\"",      "\"seed\"",      "\"target_index\"",
+                        "\"target_class\"", "\"occlusion\"", "\"objects\"",   "\"id\"",
+                        "\"pose\"",         "\"position\"",  "\"quaternion\""};
   std::size_t at = 0;
   for (const char* k : keys) {
     const std::size_t next = json.find(k, at);
@@ -122,7 +126,8 @@ TEST(SceneJson, KeysInFixedOrder) {
 }
 
 TEST(SceneJson, SaveWritesExactlyTheJson) {
-  const std::string path = (std::filesystem::temp_directory_path() / "nbvgrasp_scene_save_test.json").string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "nbvgrasp_scene_save_test.json").string();
   sim::save_scene(path, make_scene());
   std::ifstream in(path, std::ios::binary);
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -134,7 +139,8 @@ TEST(SceneJson, SaveWritesExactlyTheJson) {
 
 TEST(SceneJson, TargetClassFilledInFromCatalog) {
   const ObjectCatalog catalog = make_catalog();
-  const Scene s = sim::scene_from_json(one_object(kGoodBox, ", \"target_index\": 0"), "t.json", catalog);
+  const Scene s =
+      sim::scene_from_json(one_object(kGoodBox, ", \"target_index\": 0"), "t.json", catalog);
   EXPECT_EQ(s.target_class, "test box");
 }
 
@@ -152,16 +158,16 @@ TEST(SceneErrors, MalformedJson) {
 }
 
 TEST(SceneErrors, UnknownObjectIdNamesTheField) {
-  const std::string e =
-      error_of(R"({"objects": [)" + std::string(kGoodBox) +
-               R"(, {"id": "spoon", "pose": {"position": [0.5, 0, 0.1], "quaternion": [0, 0, 0, 1]}}]})");
+  const std::string e = error_of(
+      R"({"objects": [)" + std::string(kGoodBox) +
+      R"(, {"id": "spoon", "pose": {"position": [0.5, 0, 0.1], "quaternion": [0, 0, 0, 1]}}]})");
   EXPECT_NE(e.find("scene.json: objects[1].id: unknown object id 'spoon'"), std::string::npos) << e;
   EXPECT_NE(e.find("ball, box"), std::string::npos) << "should list the known ids: " << e;
 }
 
 TEST(SceneErrors, NonUnitQuaternion) {
-  const std::string e =
-      error_of(one_object(R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, 0.1, 0.9]}})"));
+  const std::string e = error_of(one_object(
+      R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, 0.1, 0.9]}})"));
   EXPECT_NE(e.find("scene.json: objects[0].pose.quaternion: norm"), std::string::npos) << e;
 }
 
@@ -169,21 +175,22 @@ TEST(SceneErrors, QuaternionWithinToleranceIsNormalised) {
   const ObjectCatalog catalog = make_catalog();
   // 0.70710 has |q| - 1 = -1.3e-5, inside the documented 1e-4.
   const Scene s = sim::scene_from_json(
-      one_object(R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, 0.7071, 0.7071]}})"),
+      one_object(
+          R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, 0.7071, 0.7071]}})"),
       "t.json", catalog);
   const Eigen::Matrix3d R = s.objects[0].T_world_object.linear();
   EXPECT_LT((R * R.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
 }
 
 TEST(SceneErrors, NaNPositionNamesTheComponent) {
-  const std::string e =
-      error_of(one_object(R"({"id": "box", "pose": {"position": [0.5, 0, NaN], "quaternion": [0, 0, 0, 1]}})"));
+  const std::string e = error_of(one_object(
+      R"({"id": "box", "pose": {"position": [0.5, 0, NaN], "quaternion": [0, 0, 0, 1]}})"));
   EXPECT_NE(e.find("scene.json: objects[0].pose.position[2]"), std::string::npos) << e;
 }
 
 TEST(SceneErrors, InfinityInQuaternion) {
-  const std::string e =
-      error_of(one_object(R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, Infinity, 1]}})"));
+  const std::string e = error_of(one_object(
+      R"({"id": "box", "pose": {"position": [0.5, 0, 0.02], "quaternion": [0, 0, Infinity, 1]}})"));
   EXPECT_NE(e.find("scene.json: objects[0].pose.quaternion[2]"), std::string::npos) << e;
 }
 
@@ -201,20 +208,25 @@ TEST(SceneErrors, NaNInProgrammaticScene) {
 
 TEST(SceneErrors, BelowTableBeyondTwoMillimetres) {
   // The box is 4 cm tall: its centre at z = 0.0175 puts the bottom 2.5 mm below the table.
-  const std::string e =
-      error_of(one_object(R"({"id": "box", "pose": {"position": [0.5, 0, 0.0175], "quaternion": [0, 0, 0, 1]}})"));
-  EXPECT_NE(e.find("scene.json: objects[0].pose: object 'box' reaches z = -0.0025"), std::string::npos) << e;
+  const std::string e = error_of(one_object(
+      R"({"id": "box", "pose": {"position": [0.5, 0, 0.0175], "quaternion": [0, 0, 0, 1]}})"));
+  EXPECT_NE(e.find("scene.json: objects[0].pose: object 'box' reaches z = -0.0025"),
+            std::string::npos)
+      << e;
   EXPECT_NE(e.find("below the table"), std::string::npos) << e;
 }
 
 TEST(SceneErrors, SlightlyBelowTableWithinToleranceIsAccepted) {
   // 1.5 mm below: within the 2 mm allowed for settled scenes.
-  EXPECT_EQ(error_of(one_object(R"({"id": "box", "pose": {"position": [0.5, 0, 0.0185], "quaternion": [0, 0, 0, 1]}})")),
-            "");
+  EXPECT_EQ(
+      error_of(one_object(
+          R"({"id": "box", "pose": {"position": [0.5, 0, 0.0185], "quaternion": [0, 0, 0, 1]}})")),
+      "");
 }
 
 TEST(SceneErrors, BelowTableUsesThePosedMesh) {
-  // Rotated 90 deg about x, the box's 6 cm side is vertical: z = 0.025 leaves its lowest corner at -5 mm.
+  // Rotated 90 deg about x, the box's 6 cm side is vertical: z = 0.025 leaves its lowest corner at
+  // -5 mm.
   const std::string e = error_of(one_object(
       R"({"id": "box", "pose": {"position": [0.5, 0, 0.025], "quaternion": [0.7071067811865476, 0, 0, 0.7071067811865476]}})"));
   EXPECT_NE(e.find("objects[0].pose: object 'box' reaches z = -0.005"), std::string::npos) << e;
@@ -226,8 +238,10 @@ TEST(SceneErrors, TargetIndexOutOfRange) {
 }
 
 TEST(SceneErrors, TargetClassMismatch) {
-  const std::string e = error_of(one_object(kGoodBox, ", \"target_index\": 0, \"target_class\": \"test ball\""));
-  EXPECT_NE(e.find("scene.json: target_class: 'test ball' does not match the class 'test box'"), std::string::npos)
+  const std::string e =
+      error_of(one_object(kGoodBox, ", \"target_index\": 0, \"target_class\": \"test ball\""));
+  EXPECT_NE(e.find("scene.json: target_class: 'test ball' does not match the class 'test box'"),
+            std::string::npos)
       << e;
 }
 
@@ -263,7 +277,8 @@ TEST(SceneFiles, ShippedScenesLoadWithTheCatalog) {
     const Scene s = sim::load_scene(data + "/scenes/" + name + ".json", catalog);
     EXPECT_EQ(s.name, name);
     ASSERT_GE(s.target_index, 0) << name;
-    EXPECT_EQ(s.target_class, catalog.get(s.objects[static_cast<std::size_t>(s.target_index)].id).class_name);
+    EXPECT_EQ(s.target_class,
+              catalog.get(s.objects[static_cast<std::size_t>(s.target_index)].id).class_name);
     for (const auto& o : s.objects) {
       // DESIGN.md workspace: x in [0.35, 0.65], y in [-0.15, 0.15].
       EXPECT_GE(o.T_world_object.translation().x(), 0.35) << name << " " << o.id;

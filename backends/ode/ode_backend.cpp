@@ -14,6 +14,7 @@
 #include <array>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -240,6 +241,9 @@ class OdeBackend final : public sim::PhysicsBackend {
     require_robot();
     return finger_position(0) + finger_position(1);
   }
+  void apply_object_wrench(int i, const Eigen::Vector3d& force,
+                           const Eigen::Vector3d& torque) override;
+  void inject_nan_velocity(int i) override;
   const std::vector<sim::Contact>& contacts() const override { return contacts_; }
 
  private:
@@ -301,6 +305,8 @@ class OdeBackend final : public sim::PhysicsBackend {
   sim::ArmJoints dq_target_ = sim::ArmJoints::Zero();
   sim::ArmJoints motor_velocity_ = sim::ArmJoints::Zero();  // last commanded motor velocities
   sim::GripperCommand gripper_;
+  // External wrenches (force, torque; world) per object for the next step() call.
+  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> wrenches_;
 
   // Contacts of the current step: ODE writes forces into the feedback records during the step.
   struct PendingContact {
@@ -598,6 +604,25 @@ void OdeBackend::set_object_pose(int i, const Pose& T) {
   dBodySetAngularVel(b.ode, 0, 0, 0);
 }
 
+void OdeBackend::apply_object_wrench(int i, const Eigen::Vector3d& force,
+                                     const Eigen::Vector3d& torque) {
+  object_body(i);  // range check
+  if (!force.allFinite() || !torque.allFinite())
+    throw InputError("apply_object_wrench: object " + std::to_string(i) +
+                     ": force and torque must be finite");
+  auto& w =
+      wrenches_.try_emplace(i, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).first->second;
+  w.first += force;
+  w.second += torque;
+}
+
+void OdeBackend::inject_nan_velocity(int i) {
+  const Body& b = body(object_body(i));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  dBodySetLinearVel(b.ode, nan, nan, nan);
+  dBodySetAngularVel(b.ode, nan, nan, nan);
+}
+
 sim::ArmJoints OdeBackend::joint_positions() const {
   require_robot();
   sim::ArmJoints q;
@@ -789,8 +814,17 @@ void OdeBackend::step(double duration) {
     throw InputError("step: duration must be finite and >= 0");
   long n = std::lround(duration / dt_);
   if (n == 0 && duration > 0.0) n = 1;
+  // A non-finite state must be caught before ODE sees it: its quaternion normalisation aborts the
+  // process on NaN (dDebug "bSafeNormalize4Fault").
+  check_health();
   for (long k = 0; k < n; ++k) {
     apply_controls();
+    // ODE clears accumulated forces after every step: the wrenches are added again each time.
+    for (const auto& [i, w] : wrenches_) {
+      const dBodyID body = bodies_[object_bodies_[i]].ode;  // at the COM (the object frame)
+      dBodyAddForce(body, w.first.x(), w.first.y(), w.first.z());
+      dBodyAddTorque(body, w.second.x(), w.second.y(), w.second.z());
+    }
     {
       // QuickStep reorders constraints with ODE's global random generator: give each backend its
       // own seed state so that a run does not depend on what other instances did.
@@ -803,8 +837,14 @@ void OdeBackend::step(double duration) {
     harvest_contacts();
     dJointGroupEmpty(contact_group_);
     time_ += dt_;
-    check_health();
+    try {
+      check_health();
+    } catch (const PhysicsError&) {
+      wrenches_.clear();
+      throw;
+    }
   }
+  wrenches_.clear();
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -170,11 +171,16 @@ constexpr double kLimitGain = 50.0;              // 1/s: v_d <= gain * (distance
 constexpr double kLimitBrake = 20.0;             // rad/s^2: v_d <= sqrt(2 a d) before a limit
 constexpr double kStopStiffness = 1e4;           // N m/rad: hard joint stops beyond the limits
 constexpr double kStopDissipation = 1.0;         // s/rad
-constexpr double kFingerPositionGain = 20.0;     // 1/s
-constexpr double kFingerForceSlip = 0.005;       // m/s: finger force = F_max tanh(dv / this)
-constexpr double kFingerStopStiffness = 1e5;     // N/m
-constexpr double kFingerStopDissipation = 1.0;   // s/m
-constexpr double kFingerBrake = 2.0;             // m/s^2
+// Fingers follow a reference that moves at the commanded speed toward the commanded width; the PD
+// force toward it saturates smoothly at max_force, so a blocked finger pushes with max_force.
+constexpr double kFingerStiffness = 1e4;        // N/m (saturates 5 mm behind the reference at 20 N)
+constexpr double kFingerStopStiffness = 1e5;    // N/m
+constexpr double kFingerStopDissipation = 1.0;  // s/m
+// Integrator work bounds: internal steps per CPodes call, and per step() call before the
+// integration counts as stalled (a PhysicsError: at the 5 ms maximum step a step() of 10 s needs
+// 2000; a million means steps of a microsecond or less over a whole second).
+constexpr int kInternalStepLimit = 20000;
+constexpr long kMaxInternalSteps = 1000000;
 
 SimTK::Vec3 to_vec3(const Eigen::Vector3d& v) { return SimTK::Vec3(v.x(), v.y(), v.z()); }
 Eigen::Vector3d from_vec3(const SimTK::Vec3& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
@@ -246,6 +252,240 @@ SimTK::ContactGeometry::TriangleMesh to_contact_mesh(const TriangleMesh& mesh,
   }
 }
 
+// Mesh-mesh contact tracker that only visits the contact region. Simbody's own tracker
+// (ContactTracker::TriangleMeshTriangleMesh) classifies every face of both meshes on every force
+// evaluation (a flood fill over the whole mesh plus ray casts), about 150 us per pad-object pair
+// for a 1500-face catalog mesh; this one finds the intersecting faces by a dual OBB-tree descent as
+// Simbody does, then grows the inside region from them through neighbours whose centroids lie
+// inside the other mesh. It misses a component buried without touching the other surface (an object
+// fully inside another), which a valid simulation never reaches. Produces the same
+// TriangleMeshContact, so Simbody's elastic-foundation generator computes the forces unchanged.
+class LocalMeshMeshTracker : public SimTK::ContactTracker {
+ public:
+  using Mesh = SimTK::ContactGeometry::TriangleMesh;
+  LocalMeshMeshTracker() : ContactTracker(Mesh::classTypeId(), Mesh::classTypeId()) {}
+
+  bool trackContact(const SimTK::Contact& prior, const SimTK::Transform& X_GM1,
+                    const SimTK::ContactGeometry& geo1, const SimTK::Transform& X_GM2,
+                    const SimTK::ContactGeometry& geo2, SimTK::Real cutoff,
+                    SimTK::Contact& current) const override {
+    if (cutoff != 0)
+      return false;  // proximity queries are not supported (nor by Simbody's tracker)
+    const Mesh& mesh1 = Mesh::getAs(geo1);
+    const Mesh& mesh2 = Mesh::getAs(geo2);
+    const SimTK::Transform X_M1M2 = ~X_GM1 * X_GM2;
+    std::set<int> faces1, faces2;
+    intersecting(mesh1, mesh2, mesh1.getOBBTreeNode(), mesh2.getOBBTreeNode(),
+                 X_M1M2 * mesh2.getOBBTreeNode().getBounds(), X_M1M2, faces1, faces2);
+    if (faces1.empty() && faces2.empty()) {
+      current.clear();
+      return true;
+    }
+    grow(mesh1, mesh2, ~X_M1M2, faces1);
+    grow(mesh2, mesh1, X_M1M2, faces2);
+    current = SimTK::TriangleMeshContact(prior.getSurface1(), prior.getSurface2(), X_M1M2, faces1,
+                                         faces2);
+    return true;
+  }
+
+ private:
+  using Node = Mesh::OBBTreeNode;
+
+  static SimTK::Geo::Triangle triangle(const Mesh& m, int face, const SimTK::Transform& X) {
+    return SimTK::Geo::Triangle(X * m.getVertexPosition(m.getFaceVertex(face, 0)),
+                                X * m.getVertexPosition(m.getFaceVertex(face, 1)),
+                                X * m.getVertexPosition(m.getFaceVertex(face, 2)));
+  }
+
+  static double volume(const SimTK::OrientedBoundingBox& b) {
+    const SimTK::Vec3& s = b.getSize();
+    return s[0] * s[1] * s[2];
+  }
+
+  // Faces of mesh1 and mesh2 whose triangles overlap; node2_M1 is node2's box in mesh1's frame.
+  static void intersecting(const Mesh& mesh1, const Mesh& mesh2, const Node& node1,
+                           const Node& node2, const SimTK::OrientedBoundingBox& node2_M1,
+                           const SimTK::Transform& X_M1M2, std::set<int>& faces1,
+                           std::set<int>& faces2) {
+    if (!node1.getBounds().intersectsBox(node2_M1)) return;
+    const bool leaf1 = node1.isLeafNode(), leaf2 = node2.isLeafNode();
+    // Descend into the larger box first so that both trees shrink together.
+    if (!leaf1 && (leaf2 || volume(node1.getBounds()) >= volume(node2_M1))) {
+      intersecting(mesh1, mesh2, node1.getFirstChildNode(), node2, node2_M1, X_M1M2, faces1,
+                   faces2);
+      intersecting(mesh1, mesh2, node1.getSecondChildNode(), node2, node2_M1, X_M1M2, faces1,
+                   faces2);
+      return;
+    }
+    if (!leaf2) {
+      const Node a = node2.getFirstChildNode(), b = node2.getSecondChildNode();
+      intersecting(mesh1, mesh2, node1, a, X_M1M2 * a.getBounds(), X_M1M2, faces1, faces2);
+      intersecting(mesh1, mesh2, node1, b, X_M1M2 * b.getBounds(), X_M1M2, faces1, faces2);
+      return;
+    }
+    const SimTK::Array_<int>& t1 = node1.getTriangles();
+    const SimTK::Array_<int>& t2 = node2.getTriangles();
+    for (int f2 : t2) {
+      const SimTK::Geo::Triangle a = triangle(mesh2, f2, X_M1M2);
+      for (int f1 : t1)
+        if (a.overlapsTriangle(triangle(mesh1, f1, SimTK::Transform()))) {
+          faces1.insert(f1);
+          faces2.insert(f2);
+        }
+    }
+  }
+
+  // Adds to `faces` (the intersecting faces of `mesh`) every face connected to them through faces
+  // whose centroid is inside `other`; X_OM is mesh's frame in other's.
+  static void grow(const Mesh& mesh, const Mesh& other, const SimTK::Transform& X_OM,
+                   std::set<int>& faces) {
+    std::vector<int> queue(faces.begin(), faces.end());
+    std::set<int> visited(faces.begin(), faces.end());
+    while (!queue.empty()) {
+      const int face = queue.back();
+      queue.pop_back();
+      for (int k = 0; k < 3; ++k) {
+        const int edge = mesh.getFaceEdge(face, k);
+        const int next = mesh.getEdgeFace(edge, 0) == face ? mesh.getEdgeFace(edge, 1)
+                                                           : mesh.getEdgeFace(edge, 0);
+        if (!visited.insert(next).second) continue;
+        bool inside = false;
+        SimTK::UnitVec3 normal;
+        other.findNearestPoint(X_OM * mesh.findCentroid(next), inside, normal);
+        if (!inside) continue;
+        faces.insert(next);
+        queue.push_back(next);
+      }
+    }
+  }
+};
+
+// Elastic-foundation contact force for TriangleMeshContact (mesh-mesh and mesh-half-space),
+// replacing Simbody's ContactForceGenerator::ElasticFoundation. Same spring model: one spring per
+// face of a mesh whose centroid lies inside the other surface, pressure = k x / h (k the series
+// combination of the two materials' stiffnesses, h the mean layer thickness, x the distance to the
+// other surface), scaled by (1 + c dx/dt) (Hunt-Crossley). The difference is friction: Simbody's
+// Stribeck curve rises as the cube of the slip speed below the transition velocity v_t, so an
+// object held against gravity creeps and the stiff cubic makes CPodes' Newton iterations fail; here
+// mu(v) = mu v / sqrt(v^2 + v_t^2), linear near zero (a held object creeps at v_t * F_needed /
+// F_max) and smooth everywhere.
+class FoundationContactForce : public SimTK::ContactForceGenerator {
+ public:
+  /// `rolling`: rolling and spinning resistance (m), as ODE's dContactRolling rho: a torque
+  /// opposing the relative angular velocity w, of magnitude rolling * N * |w| / sqrt(|w|^2 +
+  /// w_t^2) (N the contact's normal force; w_t the friction transition velocity over 5 cm).
+  explicit FoundationContactForce(double rolling)
+      : ContactForceGenerator(SimTK::TriangleMeshContact::classTypeId()), rolling_(rolling) {}
+
+  void calcContactForce(const SimTK::State&, const SimTK::Contact& overlap,
+                        const SimTK::SpatialVec& V_S1S2, SimTK::ContactForce& out) const override {
+    using Mesh = SimTK::ContactGeometry::TriangleMesh;
+    const auto& contact = SimTK::TriangleMeshContact::getAs(overlap);
+    const SimTK::ContactTrackerSubsystem& tracker =
+        getCompliantContactSubsystem().getContactTrackerSubsystem();
+    const SimTK::ContactSurface& surf1 = tracker.getContactSurface(contact.getSurface1());
+    const SimTK::ContactSurface& surf2 = tracker.getContactSurface(contact.getSurface2());
+    const SimTK::ContactMaterial& m1 = surf1.getMaterial();
+    const SimTK::ContactMaterial& m2 = surf2.getMaterial();
+    const double k1 = m1.getStiffness(), k2 = m2.getStiffness();
+    const double h = 0.5 * (surf1.getThickness() + surf2.getThickness());
+    const double K = k1 * k2 / (k1 + k2) / h;  // N/m^3
+    const double c = 0.5 * (m1.getDissipation() + m2.getDissipation());
+    const double u1 = m1.getStaticFriction(), u2 = m2.getStaticFriction();
+    const double mu = u1 + u2 > 0.0 ? 2.0 * u1 * u2 / (u1 + u2) : 0.0;
+    const double vt = getCompliantContactSubsystem().getTransitionVelocity();
+    const SimTK::Transform& X_S1S2 = contact.getTransform();
+
+    // Springs in S1: position, direction of the force on surface 2, penetration, area.
+    struct Spring {
+      SimTK::Vec3 point;
+      SimTK::Vec3 n;
+      double x, area;
+    };
+    std::vector<Spring> springs;
+    const SimTK::ContactGeometry& g1 = surf1.getShape();
+    const SimTK::ContactGeometry& g2 = surf2.getShape();
+    if (Mesh::isInstance(g1)) {
+      const Mesh& mesh = Mesh::getAs(g1);
+      const SimTK::Transform X_S2S1 = ~X_S1S2;
+      for (int f : contact.getSurface1Faces()) {
+        const SimTK::Vec3 centroid = mesh.findCentroid(f);
+        bool inside = false;
+        SimTK::UnitVec3 normal;
+        const SimTK::Vec3 nearest = X_S1S2 * g2.findNearestPoint(X_S2S1 * centroid, inside, normal);
+        if (!inside) continue;
+        const SimTK::Vec3 d = centroid - nearest;  // into surface 2: the push on surface 2
+        const double x = d.norm();
+        if (x <= 0.0) continue;
+        springs.push_back({0.5 * (centroid + nearest), d / x, x, mesh.getFaceArea(f)});
+      }
+    }
+    if (Mesh::isInstance(g2)) {
+      const Mesh& mesh = Mesh::getAs(g2);
+      for (int f : contact.getSurface2Faces()) {
+        const SimTK::Vec3 centroid = X_S1S2 * mesh.findCentroid(f);
+        bool inside = false;
+        SimTK::UnitVec3 normal;
+        const SimTK::Vec3 nearest = g1.findNearestPoint(centroid, inside, normal);
+        if (!inside) continue;
+        const SimTK::Vec3 d = nearest - centroid;  // out of surface 1 toward surface 2's side
+        const double x = d.norm();
+        if (x <= 0.0) continue;
+        springs.push_back({0.5 * (centroid + nearest), d / x, x, mesh.getFaceArea(f)});
+      }
+    }
+    if (springs.empty()) {
+      out.clear();
+      return;
+    }
+    SimTK::Vec3 origin(0);
+    double area = 0.0;
+    for (const Spring& sp : springs) {
+      origin += sp.area * sp.point;
+      area += sp.area;
+    }
+    origin /= area;
+    SimTK::Vec3 force(0), moment(0);
+    double energy = 0.0, power = 0.0, normal_total = 0.0;
+    const SimTK::Vec3& w = V_S1S2[0];
+    const SimTK::Vec3& v0 = V_S1S2[1];
+    for (const Spring& sp : springs) {
+      // Velocity of surface 2's material at the spring relative to surface 1.
+      const SimTK::Vec3 v = v0 + w % (sp.point - X_S1S2.p());
+      const double xdot = -SimTK::dot(v, sp.n);  // penetration rate
+      const double fk = K * sp.area * sp.x;
+      const double fn = fk * (1.0 + c * xdot);
+      if (fn <= 0.0) continue;  // separating faster than the material recovers
+      normal_total += fn;
+      const SimTK::Vec3 vt_vec = v - SimTK::dot(v, sp.n) * sp.n;
+      const double slip = vt_vec.norm();
+      const SimTK::Vec3 friction = (-mu * fn / std::sqrt(slip * slip + vt * vt)) * vt_vec;
+      const SimTK::Vec3 f = fn * sp.n + friction;
+      force += f;
+      moment += (sp.point - origin) % f;
+      energy += 0.5 * fk * sp.x;
+      power += fk * c * xdot * xdot + mu * fn * slip * slip / std::sqrt(slip * slip + vt * vt);
+    }
+    if (rolling_ > 0.0) {
+      // Without it nothing but the integrator stops a bottle circling on its rim.
+      const double normal = normal_total;
+      const double wt = vt / 0.05;
+      const double wn = w.norm();
+      moment -= (rolling_ * normal / std::sqrt(wn * wn + wt * wt)) * w;
+      power += rolling_ * normal * wn * wn / std::sqrt(wn * wn + wt * wt);
+    }
+    out.setTo(contact.getContactId(), origin, SimTK::SpatialVec(moment, force), energy, power);
+  }
+
+ private:
+  double rolling_ = 0.0;
+
+  void calcContactPatch(const SimTK::State&, const SimTK::Contact&, const SimTK::SpatialVec&,
+                        SimTK::ContactPatch& patch) const override {
+    patch.clear();  // per-element details are not provided
+  }
+};
+
 struct Body {
   BodyInfo info;
   SimTK::MobilizedBody mobod;
@@ -278,7 +518,7 @@ class SimbodyBackend final : public sim::PhysicsBackend {
   sim::Capabilities capabilities() const override {
     sim::Capabilities c;
     c.contact_forces = true;
-    c.rolling_friction = false;
+    c.rolling_friction = options_.linear_friction && cfg_.rolling_friction > 0.0;
     c.mesh_mesh_contact = true;
     std::ostringstream s;
     s << "Simbody CPodes (BDF, Newton), accuracy " << options_.accuracy
@@ -339,10 +579,26 @@ class SimbodyBackend final : public sim::PhysicsBackend {
     require_robot();
     return sliders_[0].getOneQ(state(), 0) + sliders_[1].getOneQ(state(), 0);
   }
+  void apply_object_wrench(int i, const Eigen::Vector3d& force,
+                           const Eigen::Vector3d& torque) override;
+  void inject_nan_velocity(int i) override;
   const std::vector<sim::Contact>& contacts() const override;
+
+  SimbodyStatistics statistics() const {
+    SimbodyStatistics st = raw_statistics();
+    st.steps_taken += stats_base_.steps_taken;
+    st.steps_attempted += stats_base_.steps_attempted;
+    st.realizations += stats_base_.realizations;
+    st.error_test_failures += stats_base_.error_test_failures;
+    st.convergence_failures += stats_base_.convergence_failures;
+    st.newton_iterations += stats_base_.newton_iterations;
+    return st;
+  }
 
   /// Drive forces for the state (called by DriveForce).
   void compute_drives(const SimTK::State& s, SimTK::Vector& mobility_forces) const;
+  /// External object wrenches of this step() call (called by DriveForce).
+  void apply_wrenches(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& body_forces) const;
 
  private:
   BodyHandle add_body(BodyKind kind, const std::string& name, int index,
@@ -405,14 +661,36 @@ class SimbodyBackend final : public sim::PhysicsBackend {
   sim::ArmJoints q_target_ = sim::ArmJoints::Zero();
   sim::ArmJoints dq_target_ = sim::ArmJoints::Zero();
   sim::GripperCommand gripper_;
+  double finger_damping_ = 0.0;  // N s/m, critical for kFingerStiffness and the finger mass
+  std::array<double, 2> finger_start_{};  // finger positions when the gripper command was given
+  double gripper_time_ = 0.0;             // time of the gripper command
+  // External wrenches (force, torque; world) per object for the current step() call.
+  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> wrenches_;
+
+  // The integrator's own counters (reset by some of its initialize() calls).
+  SimbodyStatistics raw_statistics() const {
+    SimbodyStatistics st;
+    if (!integ_initialized_) return st;  // the counters assert before the first initialize()
+    st.steps_taken = integ_->getNumStepsTaken();
+    st.steps_attempted = integ_->getNumStepsAttempted();
+    st.realizations = integ_->getNumRealizations();
+    st.error_test_failures = integ_->getNumErrorTestFailures();
+    st.convergence_failures = integ_->getNumConvergenceTestFailures();
+    st.newton_iterations = integ_->getNumIterations();
+    return st;
+  }
+  bool integ_initialized_ = false;
+  SimbodyStatistics stats_base_;  // statistics() = stats_base_ + raw_statistics()
 
   mutable std::vector<sim::Contact> contacts_;
   mutable bool contacts_valid_ = true;  // empty before the first step
 };
 
-void DriveForce::calcForce(const SimTK::State& state, SimTK::Vector_<SimTK::SpatialVec>&,
+void DriveForce::calcForce(const SimTK::State& state,
+                           SimTK::Vector_<SimTK::SpatialVec>& body_forces,
                            SimTK::Vector_<SimTK::Vec3>&, SimTK::Vector& mobility_forces) const {
   owner_->compute_drives(state, mobility_forces);
+  owner_->apply_wrenches(state, body_forces);
 }
 
 SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOptions& options)
@@ -454,6 +732,9 @@ SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOpti
         std::to_string(2.0 * object_friction_) + ")");
   }
   contact_.setTransitionVelocity(options_.transition_velocity);
+  if (options_.local_mesh_tracker) tracker_.adoptContactTracker(new LocalMeshMeshTracker());
+  if (options_.linear_friction)
+    contact_.adoptForceGenerator(new FoundationContactForce(cfg_.rolling_friction));
 
   // Table: Ground's half-space x > 0 rotated by +pi/2 about y occupies z < 0, outward normal +z.
   table_ = add_body(BodyKind::kTable, "table", -1, matter_.Ground());
@@ -464,6 +745,8 @@ SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOpti
 
   build_objects(*setup.scene, *setup.catalog);
   if (model_) build_robot();
+  // Joint and finger drives (with a robot) and external object wrenches.
+  SimTK::Force::Custom(forces_, new DriveForce(this));
 
   SimTK::State s = system_.realizeTopology();
   for (std::size_t k = 0; k < bodies_.size(); ++k)
@@ -480,6 +763,8 @@ SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOpti
     gripper_.speed = 0.05;
     gripper_.max_force = 20.0;
     place_robot(s, setup.initial_joints, 0.5 * gripper_.width);
+    finger_damping_ =
+        2.0 * std::sqrt(kFingerStiffness * model_->description().inertial("finger").mass);
     // Servo damping from the joint-space inertia at the start configuration.
     system_.realize(s, SimTK::Stage::Position);
     SimTK::Matrix M;
@@ -497,6 +782,10 @@ SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOpti
   // Stop exactly at every step() end: commands change there, and the next interval must start from
   // a state integrated with the previous commands only.
   integ_->setAllowInterpolation(false);
+  // CPodes returns (and prints "mxstep steps taken before reaching tout") after 500 internal steps
+  // by default; step() resumes after such a return, so the limit only sets how often it may
+  // return. kInternalStepLimit keeps long step() calls quiet; kMaxInternalSteps bounds one call.
+  integ_->setInternalStepLimit(kInternalStepLimit);
   restart(s);
 }
 
@@ -583,19 +872,24 @@ void SimbodyBackend::build_robot() {
     parent = pins_[i];
   }
 
-  // Hand: welded to link 7; the palm block spans the hand frame from z = 0.008 to the finger
-  // joints.
+  // Hand: welded to link 7. The palm block spans the hand frame from the flange (z = 0) to
+  // z = palm_size.z; the D435 on its bracket is a box on the +x face (the boxes of the ODE backend
+  // and of grasp::HandModel).
   const Pose T_link7_hand = frames0[6].inverse() * frames0[7] * d.T_flange_hand;
   {
     const robot::LinkInertial& hi = d.inertial("hand");
     SimTK::Body::Rigid rigid(mass_properties(hi.mass, hi.com, hi.inertia, "robot hand"));
-    const double z0 = 0.008, z1 = hg.finger_origin_z;
     rigid.addContactSurface(
         SimTK::Transform(),
-        surface(refine_mesh(box_mesh(Eigen::Vector3d(hg.palm_size.x(), hg.palm_size.y(), z1 - z0),
-                                     Eigen::Vector3d(0, 0, 0.5 * (z0 + z1))),
+        surface(refine_mesh(box_mesh(hg.palm_size, Eigen::Vector3d(0, 0, 0.5 * hg.palm_size.z())),
                             options_.object_max_edge, options_.max_faces),
                 "robot palm"));
+    const Eigen::Vector3d camera = d.T_hand_camera.translation() + Eigen::Vector3d(0, 0, -0.013);
+    rigid.addContactSurface(
+        SimTK::Transform(),
+        surface(refine_mesh(box_mesh(Eigen::Vector3d(0.025, 0.09, 0.03), camera),
+                            options_.object_max_edge, options_.max_faces),
+                "robot camera"));
     SimTK::MobilizedBody::Weld hand(pins_[6], to_transform(T_link7_hand), rigid,
                                     SimTK::Transform());
     gravity_.setDefaultBodyIsExcluded(hand.getMobilizedBodyIndex(), true);
@@ -632,7 +926,6 @@ void SimbodyBackend::build_robot() {
     fingers_[f] = add_body(BodyKind::kFinger, f == 0 ? "panda_leftfinger" : "panda_rightfinger", f,
                            sliders_[f]);
   }
-  SimTK::Force::Custom(forces_, new DriveForce(this));
 }
 
 void SimbodyBackend::place_robot(SimTK::State& s, const sim::ArmJoints& q, double finger_opening) {
@@ -648,11 +941,22 @@ void SimbodyBackend::place_robot(SimTK::State& s, const sim::ArmJoints& q, doubl
   arm_mode_ = ArmMode::kPosition;
   q_target_ = model_->clamp_to_limits(q);
   dq_target_.setZero();
+  finger_start_ = {p, p};
+  gripper_time_ = s.getTime();
 }
 
 void SimbodyBackend::restart(const SimTK::State& s) {
+  const SimbodyStatistics before = statistics();
   try {
     integ_->initialize(s);
+    integ_initialized_ = true;
+    const SimbodyStatistics raw = raw_statistics();
+    stats_base_.steps_taken = before.steps_taken - raw.steps_taken;
+    stats_base_.steps_attempted = before.steps_attempted - raw.steps_attempted;
+    stats_base_.realizations = before.realizations - raw.realizations;
+    stats_base_.error_test_failures = before.error_test_failures - raw.error_test_failures;
+    stats_base_.convergence_failures = before.convergence_failures - raw.convergence_failures;
+    stats_base_.newton_iterations = before.newton_iterations - raw.newton_iterations;
     system_.realize(integ_->getState(), SimTK::Stage::Acceleration);
   } catch (const std::exception& e) {
     fail(std::string("simbody: cannot initialize the integrator: ") + e.what());
@@ -667,6 +971,43 @@ void SimbodyBackend::set_object_pose(int i, const Pose& T) {
   objects_[i].setQToFitTransform(s, to_transform(T));
   objects_[i].setUToFitVelocity(s, SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0)));
   restart(s);
+}
+
+void SimbodyBackend::apply_object_wrench(int i, const Eigen::Vector3d& force,
+                                         const Eigen::Vector3d& torque) {
+  object_body(i);  // range check
+  if (!force.allFinite() || !torque.allFinite())
+    throw InputError("apply_object_wrench: object " + std::to_string(i) +
+                     ": force and torque must be finite");
+  auto& w =
+      wrenches_.try_emplace(i, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).first->second;
+  w.first += force;
+  w.second += torque;
+  // The force is a discontinuity: CPodes' multistep history must not reach across it.
+  restart(integ_->getState());
+}
+
+void SimbodyBackend::apply_wrenches(const SimTK::State& s,
+                                    SimTK::Vector_<SimTK::SpatialVec>& body_forces) const {
+  for (const auto& [i, w] : wrenches_) {
+    // The object frame is its COM frame: the force acts at the body origin.
+    objects_[i].applyForceToBodyPoint(s, SimTK::Vec3(0), to_vec3(w.first), body_forces);
+    objects_[i].applyBodyTorque(s, to_vec3(w.second), body_forces);
+  }
+}
+
+void SimbodyBackend::inject_nan_velocity(int i) {
+  object_body(i);  // range check
+  SimTK::State s = integ_->getState();
+  const SimTK::Vec3 nan(std::numeric_limits<double>::quiet_NaN());
+  try {
+    objects_[i].setUToFitVelocity(s, SimTK::SpatialVec(nan, nan));
+    restart(s);  // Simbody may already refuse the state here
+  } catch (const PhysicsError&) {
+    // restart() marked the backend unhealthy; the next step() throws.
+  } catch (const std::exception& e) {
+    health_ = std::string("simbody: non-finite state injected: ") + e.what();
+  }
 }
 
 sim::ArmJoints SimbodyBackend::joint_positions() const {
@@ -712,6 +1053,8 @@ void SimbodyBackend::command_gripper(const sim::GripperCommand& c) {
       c.speed <= 0 || c.max_force < 0)
     throw InputError("command_gripper: width, speed (> 0) and max_force (>= 0) must be finite");
   gripper_ = c;
+  for (int f = 0; f < 2; ++f) finger_start_[f] = sliders_[f].getOneQ(state(), 0);
+  gripper_time_ = integ_->getTime();
 }
 
 // Largest speed toward a limit `d` away (negative d: beyond it, drive back).
@@ -738,20 +1081,26 @@ void SimbodyBackend::compute_drives(const SimTK::State& s, SimTK::Vector& mobili
   const robot::HandGeometry& hg = model_->description().hand;
   const double target = 0.5 * std::clamp(gripper_.width, 0.0, 2.0 * hg.finger_travel);
   const double speed = std::min(gripper_.speed, hg.finger_velocity);
-  if (gripper_.max_force <= 0.0) return;
+  const double fmax = gripper_.max_force;
+  if (fmax <= 0.0) return;
+  const double elapsed = std::max(0.0, s.getTime() - gripper_time_);
   for (int f = 0; f < 2; ++f) {
+    const double dist = target - finger_start_[f];
+    double p_ref = target, v_ref = 0.0;
+    if (speed * elapsed < std::abs(dist)) {
+      v_ref = dist > 0 ? speed : -speed;
+      p_ref = finger_start_[f] + v_ref * elapsed;
+    }
     const double p = sliders_[f].getOneQ(s, 0);
     const double v = sliders_[f].getOneU(s, 0);
-    double vd = std::clamp(kFingerPositionGain * (target - p), -speed, speed);
-    vd = std::min(vd, toward_limit(hg.finger_travel - p, kFingerPositionGain, kFingerBrake));
-    vd = std::max(vd, -toward_limit(p, kFingerPositionGain, kFingerBrake));
-    const double force = gripper_.max_force * std::tanh((vd - v) / kFingerForceSlip);
-    sliders_[f].applyOneMobilityForce(s, 0, force, mobility_forces);
+    const double pd = kFingerStiffness * (p_ref - p) + finger_damping_ * (v_ref - v);
+    sliders_[f].applyOneMobilityForce(s, 0, fmax * std::tanh(pd / fmax), mobility_forces);
   }
 }
 
 void SimbodyBackend::fail(const std::string& why) {
   health_ = why;
+  wrenches_.clear();
   throw PhysicsError(health_);
 }
 
@@ -796,7 +1145,8 @@ void SimbodyBackend::step(double duration) {
   const long target = steps_ + n;
   const double t_end = static_cast<double>(target) * dt_;
   try {
-    for (int guard = 0; guard < 1000000; ++guard) {
+    const long steps0 = integ_->getNumStepsAttempted();
+    while (true) {
       const SimTK::Integrator::SuccessfulStepStatus status = integ_->stepTo(t_end);
       if (integ_->isSimulationOver()) {
         fail(
@@ -804,6 +1154,14 @@ void SimbodyBackend::step(double duration) {
             " s: " + SimTK::Integrator::getTerminationReasonString(integ_->getTerminationReason()));
       }
       if (status == SimTK::Integrator::ReachedReportTime || integ_->getTime() >= t_end) break;
+      const long taken = integ_->getNumStepsAttempted() - steps0;
+      if (taken > kMaxInternalSteps) {
+        std::ostringstream msg;
+        msg << "simbody: the integration stalled at t = " << integ_->getTime() << " s: " << taken
+            << " internal steps in this step() call (last step "
+            << integ_->getPreviousStepSizeTaken() << " s)";
+        fail(msg.str());
+      }
     }
   } catch (const PhysicsError&) {
     throw;
@@ -813,7 +1171,10 @@ void SimbodyBackend::step(double duration) {
   }
   steps_ = target;
   contacts_valid_ = false;
+  const bool had_wrenches = !wrenches_.empty();
+  wrenches_.clear();
   check_health();
+  if (had_wrenches) restart(integ_->getState());  // the wrenches end here: a discontinuity
 }
 
 const std::vector<sim::Contact>& SimbodyBackend::contacts() const {
@@ -885,6 +1246,14 @@ const std::vector<sim::Contact>& SimbodyBackend::contacts() const {
 }
 
 }  // namespace
+
+SimbodyStatistics simbody_statistics(const sim::PhysicsBackend& backend) {
+  const auto* b = dynamic_cast<const SimbodyBackend*>(&backend);
+  if (!b)
+    throw InputError("simbody_statistics: backend '" + backend.name() +
+                     "' is not the Simbody backend");
+  return b->statistics();
+}
 
 std::unique_ptr<sim::PhysicsBackend> make_simbody_backend(const sim::BackendSetup& setup,
                                                           const SimbodyOptions& options) {

@@ -182,8 +182,11 @@ CameraCalibration load_camera_calibration(const std::string& path) {
     throw InputError(path + ": field 'intrinsics_refined' must be true or false");
   }
   if (is_refined) c.camera = read_camera(require(root, "camera", path), path);
-  if (const YAML::Node res = root["residuals"])
+  if (const YAML::Node res = root["residuals"]) {
+    // yaml-cpp throws BadSubscript when a scalar is indexed by a key.
+    if (!res.IsMap()) throw InputError(path + ": field 'residuals' must be a map");
     if (const YAML::Node rms = res["rms_px"]) c.rms_px = as_double(rms, "residuals.rms_px", path);
+  }
   return c;
 }
 

@@ -8,9 +8,12 @@
 namespace nbvgrasp {
 
 void PinholeIntrinsics::validate() const {
-  if (width <= 0 || height <= 0)
-    throw InputError("camera intrinsics: image size must be positive, got " + std::to_string(width) +
-                     "x" + std::to_string(height));
+  // The upper bound keeps a typo in a camera file from turning into a multi-gigabyte image buffer.
+  constexpr int kMaxSide = 32768;
+  if (width <= 0 || height <= 0 || width > kMaxSide || height > kMaxSide)
+    throw InputError("camera intrinsics: image size must be 1.." + std::to_string(kMaxSide) +
+                     " pixels per side, got " + std::to_string(width) + "x" +
+                     std::to_string(height));
   if (!(std::isfinite(fx) && fx > 0 && std::isfinite(fy) && fy > 0))
     throw InputError("camera intrinsics: fx and fy must be positive and finite");
   if (!(std::isfinite(cx) && std::isfinite(cy)))

@@ -1,7 +1,9 @@
 #include "nbvgrasp/core/config.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -97,6 +99,33 @@ std::string format_double(double x) {
   // Keep a decimal point so YAML readers see a float.
   if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
+}
+
+// A string as a YAML scalar that reads back as the same string: plain when that is unambiguous
+// (names such as "semantic" or "geometric-bbox", as data/configs/paper.yaml writes them), else
+// double-quoted. Plain text such as "a: b", "x #y" or "~" would be read back as something else.
+std::string yaml_string(const std::string& v) {
+  const bool plain_chars = !v.empty() && std::all_of(v.begin(), v.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' ||
+           c == '/';
+  });
+  static const std::set<std::string> kNullLike = {"null", "Null", "NULL"};
+  if (plain_chars && v[0] != '-' && v[0] != '.' && !kNullLike.count(v)) return v;
+  std::string out = "\"";
+  for (const char c : v) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\x%02x", u);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
 }
 
 [[noreturn]] void fail(const std::string& source, const std::string& key, const std::string& what) {
@@ -227,7 +256,7 @@ struct Emitter {
   }
   void text(const char* s, const char* k, const std::string& v) {
     section(s);
-    out << "  " << k << ": " << v << "\n";
+    out << "  " << k << ": " << yaml_string(v) << "\n";
   }
   void choice(const char* s, const char* k, const std::string& v, std::initializer_list<const char*>) {
     text(s, k, v);
@@ -260,8 +289,20 @@ void check_known_keys(const YAML::Node& root, const std::string& source) {
     known.insert(k);
     sections.insert(k.substr(0, k.find('.')));
   }
+  // Keys must be plain scalars (a YAML key may be a list or a map); a repeated key would silently
+  // shadow the other, so it is an error too.
+  auto key_text = [&](const YAML::Node& key, const std::string& where) {
+    if (!key.IsScalar())
+      throw ConfigError(source + ": " + where +
+                        "expected plain keys, got a list or mapping as a key");
+    return key.Scalar();
+  };
+  std::set<std::string> seen_sections;
   for (const auto& sec : root) {
-    const std::string name = sec.first.as<std::string>();
+    const std::string name = key_text(sec.first, "");
+    if (!seen_sections.insert(name).second)
+      throw ConfigError(source + ": section '" + name + "' appears twice (line " +
+                        std::to_string(sec.first.Mark().line + 1) + ")");
     if (!sections.count(name)) {
       std::string list;
       for (const auto& s : sections) list += (list.empty() ? "" : ", ") + s;
@@ -269,9 +310,13 @@ void check_known_keys(const YAML::Node& root, const std::string& source) {
     }
     if (sec.second.IsNull()) continue;
     if (!sec.second.IsMap()) throw ConfigError(source + ": " + name + ": expected a mapping of keys");
+    std::set<std::string> seen_keys;
     for (const auto& kv : sec.second) {
-      const std::string key = name + "." + kv.first.as<std::string>();
+      const std::string key = name + "." + key_text(kv.first, name + ": ");
       if (!known.count(key)) throw ConfigError(source + ": unknown key '" + key + "'");
+      if (!seen_keys.insert(key).second)
+        throw ConfigError(source + ": " + key + ": appears twice (line " +
+                          std::to_string(kv.first.Mark().line + 1) + ")");
     }
   }
 }

@@ -119,11 +119,15 @@ TriangleMesh read_ply(const std::string& path) {
       ls >> format;
     } else if (word == "element") {
       PlyElement e;
-      long long count = -1;
-      ls >> e.name >> count;
-      if (count < 0 || static_cast<std::size_t>(count) > kMaxElements)
-        throw InputError(path + ": PLY element '" + e.name + "' has an invalid count");
-      e.count = static_cast<std::size_t>(count);
+      std::string count_text, rest;
+      ls >> e.name >> count_text;
+      const bool digits = !count_text.empty() && count_text.size() <= 12 &&
+                          count_text.find_first_not_of("0123456789") == std::string::npos;
+      if (!digits || (ls >> rest) || std::stoull(count_text) > kMaxElements)
+        throw InputError(path + ": PLY header line '" + line +
+                         "': expected 'element <name> <count>' with a count of 0.." +
+                         std::to_string(kMaxElements));
+      e.count = static_cast<std::size_t>(std::stoull(count_text));
       elements.push_back(e);
     } else if (word == "property") {
       if (elements.empty()) throw InputError(path + ": PLY property before any element");
@@ -133,12 +137,18 @@ TriangleMesh read_ply(const std::string& path) {
       if (type == "list") {
         std::string ct, it;
         ls >> ct >> it >> p.name;
+        if (p.name.empty())
+          throw InputError(path + ": PLY header line '" + line +
+                           "': expected 'property list <count type> <type> <name>'");
         p.is_list = true;
         p.count_type = parse_type(ct, path);
         p.type = parse_type(it, path);
       } else {
         p.type = parse_type(type, path);
         ls >> p.name;
+        if (p.name.empty())
+          throw InputError(path + ": PLY header line '" + line +
+                           "': expected 'property <type> <name>'");
       }
       elements.back().properties.push_back(p);
     }
@@ -146,6 +156,29 @@ TriangleMesh read_ply(const std::string& path) {
   const bool binary = format == "binary_little_endian";
   if (!binary && format != "ascii")
     throw InputError(path + ": unsupported PLY format '" + format + "' (ascii or binary_little_endian)");
+
+  // Every element needs at least one byte per scalar (binary) or two characters per value (ASCII),
+  // so a header announcing more elements than the body can hold is rejected before anything is
+  // reserved.
+  const std::streampos body_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff body_bytes = in.tellg() - body_start;
+  in.seekg(body_start);
+  if (!in || body_bytes < 0) throw InputError(path + ": cannot read the PLY body");
+  {
+    double needed = 0;  // lower bound in bytes
+    for (const auto& e : elements) {
+      double per_row = 0;
+      for (const auto& p : e.properties)
+        per_row += binary ? static_cast<double>(type_size(p.is_list ? p.count_type : p.type)) : 2.0;
+      needed += per_row * static_cast<double>(e.count);
+    }
+    if (needed > static_cast<double>(body_bytes) + 1)
+      throw InputError(path +
+                       ": PLY header announces more elements than the file holds (at least " +
+                       std::to_string(static_cast<long long>(needed)) + " bytes needed, " +
+                       std::to_string(body_bytes) + " present): truncated file?");
+  }
 
   TriangleMesh mesh;
   for (const auto& e : elements) {
@@ -172,10 +205,20 @@ TriangleMesh read_ply(const std::string& path) {
         const auto& p = e.properties[i];
         if (p.is_list) {
           const double n = read_value(p.count_type);
-          if (!(n >= 0 && n <= 1000))
-            throw InputError(path + ": PLY list of " + std::to_string(n) + " entries in element " + e.name);
+          if (!(n >= 0 && n <= 1000) || n != std::floor(n))
+            throw InputError(path + ": " + e.name + " " + std::to_string(r) + ": PLY list of " +
+                             std::to_string(n) + " entries (expected a whole number 0..1000)");
           poly.assign(static_cast<std::size_t>(n), 0);
-          for (auto& idx : poly) idx = static_cast<int>(read_value(p.type));
+          for (auto& idx : poly) {
+            const double x = read_value(p.type);
+            // Indices outside int (or fractional, NaN) are wrong, not just out of range: reject
+            // before the cast.
+            if (!(x >= 0 && x < 2147483647.0) || x != std::floor(x))
+              throw InputError(path + ": " + e.name + " " + std::to_string(r) + ": property '" +
+                               p.name + "' has the entry " + std::to_string(x) +
+                               ", expected a vertex index 0..2^31-2");
+            idx = static_cast<int>(x);
+          }
           if (is_face && static_cast<int>(i) == iface) add_polygon(&mesh, poly, path, r);
         } else {
           const double x = read_value(p.type);
@@ -215,14 +258,26 @@ TriangleMesh read_obj(const std::string& path) {
       poly.clear();
       std::string item;
       while (ls >> item) {
-        int idx = 0;
+        long long idx = 0;
+        const std::string index_text = item.substr(0, item.find('/'));
+        std::size_t used = 0;
         try {
-          idx = std::stoi(item.substr(0, item.find('/')));
+          idx = std::stoll(index_text, &used);
         } catch (const std::exception&) {
-          throw InputError(path + ":" + std::to_string(line_no) + ": bad face index '" + item + "'");
+          used = 0;
         }
-        idx = idx > 0 ? idx - 1 : static_cast<int>(mesh.vertices.size()) + idx;
-        poly.push_back(idx);
+        if (used == 0 || used != index_text.size())
+          throw InputError(path + ":" + std::to_string(line_no) + ": bad face index '" + item +
+                           "'");
+        // 1-based (checked against the vertex count once the file is read); negative counts back
+        // from the last vertex read so far; 0 is never valid.
+        const long long n = static_cast<long long>(mesh.vertices.size());
+        const long long resolved = idx > 0 ? idx - 1 : n + idx;
+        if (idx == 0 || resolved < 0 || resolved >= 2147483647LL || (idx < 0 && resolved >= n))
+          throw InputError(path + ":" + std::to_string(line_no) + ": face index " + index_text +
+                           " does not name a vertex (" + std::to_string(n) +
+                           " read so far; indices start at 1)");
+        poly.push_back(static_cast<int>(resolved));
       }
       add_polygon(&mesh, poly, path + ":" + std::to_string(line_no), mesh.faces.size());
     }

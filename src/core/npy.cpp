@@ -69,12 +69,29 @@ std::vector<T> read_npy(const std::string& path, std::vector<std::size_t>* shape
   std::size_t n = 1;
   while (std::getline(ss, item, ',')) {
     if (item.find_first_not_of(' ') == std::string::npos) continue;
-    const long long v = std::stoll(item);
-    if (v < 0 || v > (1LL << 32)) throw InputError(path + ": bad dimension " + item);
+    long long v = -1;
+    try {
+      v = std::stoll(item);
+    } catch (const std::exception&) {  // not a number, or beyond long long
+    }
+    if (v < 0 || v > (1LL << 32))
+      throw InputError(path + ": bad dimension '" + item + "' in the shape");
     shape->push_back(static_cast<std::size_t>(v));
+    // Checked before multiplying: (2^32, 2^32, ...) would wrap around to a small element count.
+    constexpr std::size_t kMaxElements = std::size_t(1) << 31;
+    if (v != 0 && n > kMaxElements / static_cast<std::size_t>(v))
+      throw InputError(path + ": array too large");
     n *= static_cast<std::size_t>(v);
   }
-  if (n > (std::size_t(1) << 31)) throw InputError(path + ": array too large");
+  // The data must be in the file before it is allocated.
+  const std::streampos data_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff available = in.tellg() - data_start;
+  in.seekg(data_start);
+  if (!in || available < 0 || static_cast<std::size_t>(available) < n * sizeof(T))
+    throw InputError(path + ": truncated .npy data (the shape needs " +
+                     std::to_string(n * sizeof(T)) + " bytes, " + std::to_string(available) +
+                     " present)");
   std::vector<T> data(n);
   in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(n * sizeof(T)));
   if (!in) throw InputError(path + ": truncated .npy data");

@@ -77,7 +77,7 @@ ObjectCatalog ObjectCatalog::load(const std::string& catalog_path) {
   json root;
   try {
     root = json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number such as 1e400
     throw InputError(catalog_path + ": invalid JSON: " + e.what());
   }
   if (!root.is_object() || !root.contains("objects") || !root["objects"].is_array())

@@ -193,7 +193,7 @@ std::vector<RawObject> read_raw_object_list(const std::string& dir) {
   nlohmann::json root;
   try {
     root = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e400
     throw InputError(path + ": invalid JSON: " + e.what());
   }
   if (!root.is_array()) throw InputError(path + ": expected a JSON array of objects");

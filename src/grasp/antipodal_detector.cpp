@@ -122,12 +122,6 @@ class MapField {
 
   const GridSpec& grid() const { return grid_; }
   double voxel_size() const { return h_; }
-  float clamp() const { return clamp_; }
-
-  bool in_grid(const Eigen::Vector3d& p) const {
-    const Eigen::Vector3d g = (p - origin_) * inv_h_;
-    return g.x() >= 0 && g.y() >= 0 && g.z() >= 0 && g.x() < n_ && g.y() < n_ && g.z() < n_;
-  }
 
   // Trilinear interpolation between voxel centres (clamped to the outermost centres inside the
   // grid). NaN when a corner is unobserved. Outside the grid: +clamp (free; the table is the
@@ -156,9 +150,7 @@ class MapField {
     return c0 * (1 - f[0]) + c1 * f[0];
   }
 
-  // Gradient of the trilinear interpolant (per metre); NaN components when a corner is unobserved,
-  // zero outside the grid.
-  Eigen::Vector3d gradient(const Eigen::Vector3d& p) const { return gradient(values_, p); }
+  // Gradient of the trilinear interpolant of `field` (per metre); zero outside the grid.
   Eigen::Vector3d gradient(const std::vector<float>& field, const Eigen::Vector3d& p) const {
     int base[3];
     double f[3];
@@ -212,14 +204,19 @@ class MapField {
     return (static_cast<std::size_t>(i) * n_ + j) * n_ + k;
   }
   bool cell(const Eigen::Vector3d& p, int* base, double* f) const {
+    const double gx = (p.x() - origin_.x()) * inv_h_, gy = (p.y() - origin_.y()) * inv_h_,
+                 gz = (p.z() - origin_.z()) * inv_h_;
+    const double hi = n_;
+    if (!(gx >= 0.0 && gy >= 0.0 && gz >= 0.0 && gx <= hi && gy <= hi && gz <= hi))
+      return false;  // or NaN
+    const double top = n_ - 1;
+    const double g[3] = {std::min(std::max(gx - 0.5, 0.0), top),
+                         std::min(std::max(gy - 0.5, 0.0), top),
+                         std::min(std::max(gz - 0.5, 0.0), top)};
     for (int a = 0; a < 3; ++a) {
-      double g = (p[a] - origin_[a]) * inv_h_;
-      if (!(g >= 0.0 && g <= n_)) return false;  // outside the grid (or NaN)
-      g = std::clamp(g - 0.5, 0.0, static_cast<double>(n_ - 1));
-      int i = static_cast<int>(g);
-      if (i > n_ - 2) i = n_ - 2;
+      const int i = std::min(static_cast<int>(g[a]), n_ - 2);
       base[a] = i;
-      f[a] = g - i;
+      f[a] = g[a] - i;
     }
     return true;
   }
@@ -278,6 +275,32 @@ struct Candidate {
   Eigen::Vector3d closing;   // unit, orthogonal to approach
 };
 
+// Spacing (voxels) of the chord width profile.
+constexpr double kProfileStep = 2.0;
+// Re-centring onto the widest chord under the pads: at most this many moves, each only for a chord
+// wider by more than the gain (m).
+constexpr int kRecentreIterations = 3;
+constexpr double kRecentreGain = 0.0005;
+
+// Chord widths at -s, 0, +s (s = kProfileStep voxels) along the grasp x axis (k = 0) and the
+// approach (k = 1); <= 0: no chord.
+struct ChordProfile {
+  double w[2][3] = {{-1, -1, -1}, {-1, -1, -1}};
+  void set(int k, double minus, double centre, double plus) {
+    w[k][0] = minus;
+    w[k][1] = centre;
+    w[k][2] = plus;
+  }
+  // Offset (in profile spacings) of the parabola's vertex through the three widths; 0 unless
+  // concave.
+  double vertex(int k) const {
+    if (w[k][0] <= 0.0 || w[k][2] <= 0.0) return 0.0;
+    const double curvature = w[k][0] + w[k][2] - 2.0 * w[k][1];
+    if (curvature > -1e-4) return 0.0;  // flat or saddle
+    return std::clamp(0.5 * (w[k][0] - w[k][2]) / curvature, -1.0, 1.0);
+  }
+};
+
 // One detect()/evaluate() run over a map: the field plus precomputed sample patterns.
 class Evaluator {
  public:
@@ -329,9 +352,59 @@ class Evaluator {
     return c.z() + lowest - (o_.table_height + o_.table_clearance);
   }
 
-  // Stage 1: contacts, width, friction cone and quality. Fills `e` (pose re-centred between
-  // contacts).
-  bool score(const Candidate& cand, GraspEvaluation* e) const {
+  // Stage 1: contacts, width, friction cone and quality. Fills `e` (pose moved onto the contact
+  // line).
+  bool score(const Candidate& cand, GraspEvaluation* e, ChordProfile* profile = nullptr) const {
+    if (!score_line(cand, e, profile)) return false;
+    // The flat pads first touch where the material reaches furthest toward them, which on a curved
+    // body need not be on the closing line: a line 1 cm off a standing can's axis meets the surface
+    // 1.5 mm inside the point under the pad's edge, so the real contacts are there. The closing
+    // line is moved within the pad footprint to the widest chord under the pads (samples 90% of the
+    // smaller pad half-size to either side) until no sample is wider by more than kRecentreGain,
+    // and the moved line is scored again: the contacts, normals and quality are then those of the
+    // grasp the hand would actually make. Only horizontal moves are made (unless the pads lie
+    // horizontal): the projective TSDF fattens objects toward the bottom of their sides
+    // (docs/GRASPING.md), and a vertical search would follow that artefact down. Flat faces give
+    // equal widths and no move. Only lines that pass every check themselves are moved (the others
+    // are not output anyway).
+    const Eigen::Matrix3d R = e->grasp.pose.linear();
+    const Eigen::Vector3d a = R.col(2), y = R.col(1);
+    Eigen::Vector3d dirs[2];
+    int n_dirs = 0;
+    const Eigen::Vector3d horizontal = y.cross(Eigen::Vector3d::UnitZ());
+    if (horizontal.norm() > 0.3) {
+      dirs[n_dirs++] = horizontal.normalized();
+    } else {
+      dirs[n_dirs++] = R.col(0);
+      dirs[n_dirs++] = a;
+    }
+    const double reach = 0.9 * std::min(o_.hand.pad_half_x, o_.hand.pad_half_z);
+    Eigen::Vector3d p = e->grasp.position();
+    double s_plus = 0.5 * e->grasp.width, s_minus = s_plus;
+    bool moved = false;
+    for (int it = 0; it < kRecentreIterations; ++it) {
+      double best = s_plus + s_minus + kRecentreGain;
+      Eigen::Vector3d best_p = p;
+      for (int d = 0; d < n_dirs; ++d)
+        for (double sign : {-1.0, 1.0}) {
+          const Eigen::Vector3d q = p + sign * reach * dirs[d];
+          double lo = 0.0, hi = 0.0;
+          if (!chord_exits(q, y, &lo, &hi) || !(lo + hi > best)) continue;
+          best = lo + hi;
+          best_p = q;
+          s_plus = hi;
+          s_minus = lo;
+        }
+      if (best_p == p) break;
+      p = best_p;
+      moved = true;
+    }
+    if (!moved) return true;
+    return score_line(Candidate{p, a, y}, e, profile);
+  }
+
+  // score() for the given closing line, without moving it onto the widest chord.
+  bool score_line(const Candidate& cand, GraspEvaluation* e, ChordProfile* profile) const {
     const HandModel& hand = o_.hand;
     const double W = hand.max_width;
     const double w_hi = W - o_.width_margin;
@@ -346,62 +419,25 @@ class Evaluator {
       return false;
     }
 
-    const double v0 = field_.value_inside(cand.point);
-    if (v0 > 0.0) {
+    if (field_.value_inside(cand.point) > 0.0) {
       e->rejection = GraspRejection::kNoContact;
       return false;
     }
     // Inside-out: where the closing line leaves the material (or the unobserved interior) on both
     // sides.
     double s_plus = 0.0, s_minus = 0.0;
-    int r = exit_along(cand.point, y, v0, w_hi, &s_plus);
-    if (r == 1) r = exit_along(cand.point, -y, v0, w_hi - s_plus, &s_minus);
-    if (r != 1) {
+    if (!chord_exits(cand.point, y, &s_minus, &s_plus)) {
       e->rejection = GraspRejection::kWidth;
       return false;
     }
-    const double half = 0.5 * (s_plus + s_minus);
-    const double width = 2.0 * half;
-    const Eigen::Vector3d c = cand.point + 0.5 * (s_plus - s_minus) * y;
-    e->grasp.pose = grasp_pose(c, a, y);
-    e->grasp.width = width;
-    e->contacts = {c - half * y, c + half * y};
-    if (!(width > o_.min_width && width < w_hi)) {
-      e->rejection = GraspRejection::kWidth;
-      return false;
-    }
-    // The contacts must be observed surfaces, not the boundary between free and unobserved space (a
-    // shadow): the material just behind each contact has been seen.
-    if (!field_.observed(e->contacts[0] + 0.5 * h_ * y) ||
-        !field_.observed(e->contacts[1] - 0.5 * h_ * y)) {
-      e->rejection = GraspRejection::kUnobserved;
-      return false;
-    }
-    if (table_margin(c, R) < 0.0) {
-      e->rejection = GraspRejection::kTable;
-      return false;
-    }
-    // Outside-in along the pad centre line: each finger, from full opening, must travel through
-    // observed free space and meet nothing before the contact.
-    for (int side = -1; side <= 1; side += 2) {
-      const Eigen::Vector3d dir = side * y;  // from the centre toward this finger
-      for (double s = 0.5 * W; s > half + o_.contact_tolerance; s -= step_) {
-        const std::uint8_t st = field_.fine_state(c + s * dir);
-        if (st == kUnknown) {
-          e->rejection = GraspRejection::kUnobserved;
-          return false;
-        }
-        if (st == kOccupied) {
-          e->rejection = s == 0.5 * W ? GraspRejection::kCollision : GraspRejection::kGap;
-          return false;
-        }
-      }
-    }
+    if (!contact_checks(pose0, cand.point, s_minus, s_plus, e)) return false;
+    const double width = e->grasp.width;
+    const double half = 0.5 * width;
+    const Eigen::Vector3d c = e->grasp.position();
     // Contact normals: the mean gradient over the pad footprint on the contact plane (the pad
-    // touches a patch, and a point gradient of a 7.5 mm grid is noisy near edges); then the
-    // friction cone.
+    // touches a patch, and a point gradient of a 7.5 mm grid is noisy near edges).
     const Eigen::Vector3d x = R.col(0);
-    double q_side[2];
+    double tan2_normal[2];
     for (int i = 0; i < 2; ++i) {
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
       for (const auto& [ox, oz] : normal_offsets_)
@@ -419,8 +455,43 @@ class Evaluator {
         e->rejection = GraspRejection::kFriction;
         return false;
       }
-      const double tan2 = (1.0 - cos_t * cos_t) / (cos_t * cos_t);
-      q_side[i] = std::max(0.0, 1.0 - tan2 / (o_.friction_coefficient * o_.friction_coefficient));
+      tan2_normal[i] = (1.0 - cos_t * cos_t) / (cos_t * cos_t);
+    }
+    // Surface slopes from the zero set: contact i lies at y-offset y_i(u) along the closing line;
+    // moving the closing line by u along the grasp x axis (k = 0) or the approach (k = 1) traces
+    // the surface y = y_i(x, z) near the contact, whose normal tilts from the closing line by
+    // tan^2(theta_i) = (dy_i/dx)^2 + (dy_i/dz)^2 (per contact, so a face turned against the closing
+    // line counts even where the width does not change). The TSDF gradient alone is not enough: a
+    // projective TSDF's gradient leans toward the viewing rays, so on a can seen from above it
+    // renders contacts tilted by 35 deg as 12-18 deg, while the zero crossings are accurate. Chords
+    // two voxels to either side give central differences; where one of them leaves the object (near
+    // a rim) that direction is skipped: one-sided differences over shorter steps measure the map's
+    // rounding of edges rather than the surface. The larger of the gradient and zero-set tilts
+    // enters the cone.
+    double tan2_slope[2] = {0.0, 0.0};
+    if (profile) *profile = ChordProfile();
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector3d d = kProfileStep * h_ * R.col(k == 0 ? 0 : 2);
+      double lo_m = 0.0, hi_m = 0.0, lo_p = 0.0, hi_p = 0.0;
+      const bool minus = chord_exits(c - d, y, &lo_m, &hi_m);
+      const bool plus = chord_exits(c + d, y, &lo_p, &hi_p);
+      if (profile) profile->set(k, minus ? lo_m + hi_m : -1.0, width, plus ? lo_p + hi_p : -1.0);
+      if (!minus || !plus) continue;
+      const double base = 2.0 * kProfileStep * h_;
+      const double slope_lo = (lo_m - lo_p) / base;  // contact -y at y = -lo
+      const double slope_hi = (hi_p - hi_m) / base;  // contact +y at y = +hi
+      tan2_slope[0] += slope_lo * slope_lo;
+      tan2_slope[1] += slope_hi * slope_hi;
+    }
+    double q_side[2];
+    const double mu2 = o_.friction_coefficient * o_.friction_coefficient;
+    for (int i = 0; i < 2; ++i) {
+      const double tan2 = std::max(tan2_normal[i], tan2_slope[i]);
+      if (!(tan2 < mu2)) {
+        e->rejection = GraspRejection::kFriction;
+        return false;
+      }
+      q_side[i] = 1.0 - tan2 / mu2;
     }
     e->terms.antipodal = std::sqrt(q_side[0] * q_side[1]);
     if (!(e->terms.antipodal > 0.0)) {
@@ -477,6 +548,68 @@ class Evaluator {
     return true;
   }
 
+  // The contacts of the chord through `p` (exits s_minus along -y, s_plus along +y) and the checks
+  // that need no normals: width, observed contacts, table, closing path. Fills e's pose (pose0's
+  // frame moved to the chord's midpoint), width and contacts.
+  bool contact_checks(const Pose& pose0, const Eigen::Vector3d& p, double s_minus, double s_plus,
+                      GraspEvaluation* e) const {
+    const double W = o_.hand.max_width;
+    const double w_hi = W - o_.width_margin;
+    const Eigen::Matrix3d R = pose0.linear();
+    const Eigen::Vector3d y = R.col(1);
+    const double half = 0.5 * (s_plus + s_minus);
+    const double width = 2.0 * half;
+    const Eigen::Vector3d c = p + 0.5 * (s_plus - s_minus) * y;
+    e->grasp.pose = pose0;  // same frame, moved onto the contact line
+    e->grasp.pose.translation() = c;
+    e->grasp.width = width;
+    e->contacts = {c - half * y, c + half * y};
+    if (!(width > o_.min_width && width < w_hi)) {
+      e->rejection = GraspRejection::kWidth;
+      return false;
+    }
+    // The contacts must be observed surfaces, not the boundary between free and unobserved space (a
+    // shadow): the material just behind each contact has been seen.
+    if (!field_.observed(e->contacts[0] + 0.5 * h_ * y) ||
+        !field_.observed(e->contacts[1] - 0.5 * h_ * y)) {
+      e->rejection = GraspRejection::kUnobserved;
+      return false;
+    }
+    if (table_margin(c, R) < 0.0) {
+      e->rejection = GraspRejection::kTable;
+      return false;
+    }
+    // Outside-in along the pad centre line: each finger, from full opening, must travel through
+    // observed free space and meet nothing before the contact.
+    for (int side = -1; side <= 1; side += 2) {
+      const Eigen::Vector3d dir = side * y;  // from the centre toward this finger
+      for (double s = 0.5 * W; s > half + o_.contact_tolerance; s -= step_) {
+        const std::uint8_t st = field_.fine_state(c + s * dir);
+        if (st == kUnknown) {
+          e->rejection = GraspRejection::kUnobserved;
+          return false;
+        }
+        if (st == kOccupied) {
+          e->rejection = s == 0.5 * W ? GraspRejection::kCollision : GraspRejection::kGap;
+          return false;
+        }
+      }
+    }
+    return true;
+  }
+
+  // Exits of the material (or hidden interior) along the line through `p` in directions +y (*hi)
+  // and -y (*lo, both >= 0); false when p is not inside material or the chord is not closed within
+  // the stroke.
+  bool chord_exits(const Eigen::Vector3d& p, const Eigen::Vector3d& y, double* lo,
+                   double* hi) const {
+    const double v0 = field_.value_inside(p);
+    if (v0 > 0.0) return false;
+    const double w_hi = o_.hand.max_width - o_.width_margin;
+    if (exit_along(p, y, v0, w_hi, hi) != 1) return false;
+    return exit_along(p, -y, v0, w_hi - *hi, lo) == 1;
+  }
+
   // Stage 2: the hand against the map at the re-centred pose.
   GraspRejection collide(const Grasp& g) const {
     const HandModel& hand = o_.hand;
@@ -490,7 +623,10 @@ class Evaluator {
     auto verdict = [&](std::uint8_t s) {
       return s == kUnknown ? GraspRejection::kUnobserved : GraspRejection::kCollision;
     };
-    // Fingers closing from full opening to within contact_tolerance of the contacts (precise test).
+    // Fingers closing from full opening to within contact_tolerance of the contacts: the precise
+    // interpolant test within one voxel of the contact plane, the voxel test beyond (a point a
+    // voxel away from the surface lies in a voxel whose centre is on the free side).
+    const double precise_until = half + o_.contact_tolerance + h_;
     for (int side = -1; side <= 1; side += 2) {
       const double inner = half + o_.contact_tolerance;
       const double outer = 0.5 * W + hand.finger_thickness;
@@ -505,7 +641,8 @@ class Evaluator {
           result = GraspRejection::kTable;
           return false;
         }
-        const std::uint8_t s = field_.fine_state(p);
+        const std::uint8_t s =
+            std::abs(o.y()) < precise_until ? field_.fine_state(p) : field_.state(p);
         if (s != kFree) {
           result = verdict(s);
           return false;
@@ -613,6 +750,9 @@ void plane_basis(const Eigen::Vector3d& a, Eigen::Vector3d* u, Eigen::Vector3d* 
 template <class Visit>
 void generate(const AntipodalOptions& o, const std::vector<SurfacePoint>& points, double h,
               Visit&& visit) {
+  std::vector<std::pair<double, double>> yaws;  // (cos, sin) of the uniform yaws
+  for (int k = 0; k < o.yaw_count; ++k)
+    yaws.emplace_back(std::cos(M_PI * k / o.yaw_count), std::sin(M_PI * k / o.yaw_count));
   const double cos_facing = std::cos(M_PI / 4);
   const double cos_duplicate = std::cos(deg_to_rad(10.0));
   for (const SurfacePoint& sp : points) {
@@ -631,10 +771,7 @@ void generate(const AntipodalOptions& o, const std::vector<SurfacePoint>& points
       if (a.dot(-sp.n) >= cos_facing) {
         // The approach faces the surface: push the TCP below it, closing lines at uniform yaws.
         for (double d : o.depths)
-          for (int k = 0; k < o.yaw_count; ++k) {
-            const double psi = M_PI * k / o.yaw_count;
-            visit(Candidate{sp.p + d * a, a, std::cos(psi) * u + std::sin(psi) * v});
-          }
+          for (const auto& [cs, sn] : yaws) visit(Candidate{sp.p + d * a, a, cs * u + sn * v});
       } else {
         // The approach runs along the surface: close along the normal through the surface point.
         const Eigen::Vector3d nt = sp.n - sp.n.dot(a) * a;
@@ -693,10 +830,29 @@ std::vector<Grasp> AntipodalDetector::detect(const perception::TsdfVolume& tsdf)
     ++stats_.candidates;
     cand.closing = canonical_closing(cand.closing);
     GraspEvaluation e;
-    if (ev.score(cand, &e))
-      scored.push_back(e.grasp);
-    else
+    ChordProfile profile;
+    if (!ev.score(cand, &e, &profile)) {
       ++stats_.outcomes[static_cast<int>(e.rejection)];
+      return;
+    }
+    scored.push_back(e.grasp);
+    // On a curved convex object the antipodal chord is the widest one: where the width profile is
+    // concave, add the chord moved to the parabola's vertex as a second candidate (both are kept:
+    // the moved one may collide where the original does not). Flat faces give equal widths and no
+    // move.
+    if (options_.refine_chords) {
+      const Eigen::Matrix3d R = e.grasp.pose.linear();
+      const Eigen::Vector3d shift =
+          kProfileStep * h * (profile.vertex(0) * R.col(0) + profile.vertex(1) * R.col(2));
+      if (shift.norm() > 1e-3) {
+        ++stats_.candidates;
+        GraspEvaluation m;
+        if (ev.score(Candidate{e.grasp.position() + shift, R.col(2), R.col(1)}, &m))
+          scored.push_back(m.grasp);
+        else
+          ++stats_.outcomes[static_cast<int>(m.rejection)];
+      }
+    }
   });
   stats_.scored = scored.size();
   sort_by_quality(&scored);

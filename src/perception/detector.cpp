@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -133,7 +135,38 @@ class FilesDetector : public Detector {
   std::string name() const override { return "files"; }
 };
 
+// Largest mask accepted (the largest camera image of the configuration, 8192 x 8192).
+constexpr std::uint64_t kMaxMaskPixels = 8192ull * 8192ull;
+
+// Checks the PNG signature and the IHDR size before decoding, so that a wrong file type or a header
+// announcing a huge image is rejected without handing it to a decoder or allocating the image.
+void check_png_header(const std::string& file, const std::string& where, int width, int height) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(where + ": cannot read mask image '" + file + "'");
+  unsigned char h[24] = {};
+  in.read(reinterpret_cast<char*>(h), sizeof(h));
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (in.gcount() != static_cast<std::streamsize>(sizeof(h)) ||
+      std::memcmp(h, kSignature, 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0)
+    throw InputError(where + ": mask image '" + file + "' is not a PNG file");
+  auto be32 = [&](int at) {
+    return (std::uint64_t{h[at]} << 24) | (std::uint64_t{h[at + 1]} << 16) |
+           (std::uint64_t{h[at + 2]} << 8) | std::uint64_t{h[at + 3]};
+  };
+  const std::uint64_t w = be32(16), hgt = be32(20);
+  if (width > 0 && height > 0 &&
+      (w != static_cast<std::uint64_t>(width) || hgt != static_cast<std::uint64_t>(height)))
+    throw InputError(where + ": mask image '" + file + "' is " + std::to_string(w) + "x" +
+                     std::to_string(hgt) + ", expected " + std::to_string(width) + "x" +
+                     std::to_string(height) + " (the depth image size)");
+  if (w == 0 || hgt == 0 || w * hgt > kMaxMaskPixels)
+    throw InputError(where + ": mask image '" + file + "' is " + std::to_string(w) + "x" +
+                     std::to_string(hgt) + ", expected at most " + std::to_string(kMaxMaskPixels) +
+                     " pixels");
+}
+
 Mask read_mask_png(const std::string& file, const std::string& where, int width, int height) {
+  check_png_header(file, where, width, height);
   const cv::Mat img = cv::imread(file, cv::IMREAD_UNCHANGED);
   if (img.empty()) throw InputError(where + ": cannot read mask image '" + file + "'");
   if (img.depth() != CV_8U && img.depth() != CV_16U)

@@ -1,12 +1,47 @@
 #include "nbvgrasp/planning/information_gain.hpp"
 
 #include <algorithm>
+#include <limits>
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 
 namespace nbvgrasp::planning {
+
+namespace {
+
+// One ray of the sensor model. Out of line on purpose: in a small function the traversal state and
+// the visitor's state stay in registers (inlined into visible_set they spilled to the stack, 20%
+// slower).
+__attribute__((noinline)) std::int64_t cast_ray(const VoxelRayCaster& caster,
+                                                const Eigen::Vector3d& origin,
+                                                const Eigen::Vector3d& dir,
+                                                const std::uint8_t* state, std::uint64_t* seen,
+                                                std::uint8_t informative,
+                                                std::vector<std::uint32_t>* out) {
+  constexpr std::uint8_t kPositive = 1, kNegative = 2,
+                         kUnobserved = 4;  // as InformationGain's states
+  std::uint8_t prev = kUnobserved;
+  return caster.traverse(origin, dir, [&](const VoxelIndex&, std::size_t lin) {
+    const std::uint8_t s = state[lin];
+    if (s & informative) {
+      // An observed front surface: the ray approaches, from observed free space, a surface an
+      // earlier view saw from this side. Nothing from here on is visible.
+      if (s == kNegative && prev == kPositive) return false;
+      std::uint64_t& word = seen[lin >> 6];
+      const std::uint64_t bit = std::uint64_t{1} << (lin & 63);
+      if (!(word & bit)) {
+        word |= bit;
+        out->push_back(static_cast<std::uint32_t>(lin));
+      }
+    }
+    prev = s;
+    return true;
+  });
+}
+
+}  // namespace
 
 InformationGainOptions InformationGainOptions::from_config(const Config& config) {
   InformationGainOptions o;
@@ -44,29 +79,55 @@ VisibleSet InformationGain::visible_set(const Pose& T_world_camera) {
   if (!is_valid_pose(T_world_camera))
     throw InputError("InformationGain: camera pose is not a rigid transform");
   VisibleSet out;
+  out.voxels.reserve(reserve_);
   std::fill(seen_.begin(), seen_.end(), 0);
   const Eigen::Vector3d origin = T_world_camera.translation();
   const Eigen::Matrix3d R = T_world_camera.linear();
+  // Rays outside the image rectangle that bounds W's projected corners cannot hit W (valid when
+  // every corner lies in front of the camera; otherwise no ray is skipped).
+  double u_lo = -std::numeric_limits<double>::infinity(), u_hi = -u_lo, v_lo = u_lo, v_hi = u_hi;
+  {
+    const Pose T_camera_world = T_world_camera.inverse();
+    const Aabb b = grid_.bounds();
+    bool all_front = true;
+    double ul = u_hi, uh = u_lo, vl = u_hi, vh = u_lo;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d corner((k & 1) ? b.max.x() : b.min.x(), (k & 2) ? b.max.y() : b.min.y(),
+                                   (k & 4) ? b.max.z() : b.min.z());
+      const Eigen::Vector3d pc = T_camera_world * corner;
+      if (pc.z() <= 1e-9) {
+        all_front = false;
+        break;
+      }
+      const Eigen::Vector2d uv = K_.project(pc);
+      ul = std::min(ul, uv.x());
+      uh = std::max(uh, uv.x());
+      vl = std::min(vl, uv.y());
+      vh = std::max(vh, uv.y());
+    }
+    if (all_front) {
+      u_lo = ul - 1.0;
+      u_hi = uh + 1.0;
+      v_lo = vl - 1.0;
+      v_hi = vh + 1.0;
+    }
+  }
   const std::uint8_t* state = state_.data();
   std::uint64_t* seen = seen_.data();
-  for (const Eigen::Vector3d& ray : caster_.camera_rays()) {
+  // Voxels that can carry gain: rear side, and unobserved ones when they count. Only these are
+  // recorded (and de-duplicated); free-space voxels only feed the stop rule.
+  const std::uint8_t informative =
+      options_.count_unobserved ? std::uint8_t{kNegative | kUnobserved} : std::uint8_t{kNegative};
+  const auto& rays = caster_.camera_rays();
+  const auto& pixels = caster_.ray_pixels();
+  for (std::size_t r = 0; r < rays.size(); ++r) {
+    const Eigen::Vector2d& px = pixels[r];
+    if (px.x() < u_lo || px.x() > u_hi || px.y() < v_lo || px.y() > v_hi) continue;
     ++out.rays;
-    std::uint8_t prev = kUnobserved;
-    out.voxel_steps += caster_.traverse(origin, R * ray, [&](const VoxelIndex&, std::size_t lin) {
-      const std::uint8_t s = state[lin];
-      // An observed front surface: the ray approaches, from observed free space, a surface an
-      // earlier view saw from this side. Nothing from here on is visible.
-      if (s == kNegative && prev == kPositive) return false;
-      prev = s;
-      std::uint64_t& word = seen[lin >> 6];
-      const std::uint64_t bit = std::uint64_t{1} << (lin & 63);
-      if (!(word & bit)) {
-        word |= bit;
-        out.voxels.push_back(static_cast<std::uint32_t>(lin));
-      }
-      return true;
-    });
+    out.voxel_steps +=
+        cast_ray(caster_, origin, R * rays[r], state, seen, informative, &out.voxels);
   }
+  reserve_ = std::max(reserve_, out.voxels.size() + out.voxels.size() / 4);
   return out;
 }
 

@@ -9,7 +9,7 @@ namespace nbvgrasp::planning {
 
 int VoxelRayCaster::auto_stride(const GridSpec& grid, const PinholeIntrinsics& K, double distance) {
   if (!(distance > 0)) throw InputError("VoxelRayCaster: working distance must be positive");
-  return std::max(1, static_cast<int>(std::floor(grid.voxel_size() * K.fx / distance + 1e-9)));
+  return std::max(1, static_cast<int>(std::ceil(grid.voxel_size() * K.fx / distance - 1e-9)));
 }
 
 VoxelRayCaster::VoxelRayCaster(const GridSpec& grid, const PinholeIntrinsics& K, int stride_px,

@@ -1,11 +1,16 @@
 # Simulation: scenes, the RGB-D renderer, depth noise and image I/O (OpenCV only inside image_io.cpp).
 nbvgrasp_add_module(sim
   SOURCES
+    backend_comparison.cpp
     depth_noise.cpp
+    experiment.cpp
     grasp_executor.cpp
     image_io.cpp
     physics_backend.cpp
+    report.cpp
     rgbd_renderer.cpp
     scene.cpp
-  DEPS nbvgrasp_core nbvgrasp_robot
-  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+    scene_generator.cpp
+    trial.cpp
+  DEPS nbvgrasp_core nbvgrasp_robot nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_eval
+  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs opencv_imgproc ${NBVGRASP_YAML_TARGET})

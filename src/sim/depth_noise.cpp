@@ -8,8 +8,8 @@
 namespace nbvgrasp::sim {
 namespace {
 
-// Bilinear source coordinate of destination pixel `dst` when upsampling n_src -> n_dst samples, with the
-// pixel-centre mapping of cv::resize(INTER_LINEAR): index i0 and the weight of i0 + 1.
+// Bilinear source coordinate of destination pixel `dst` when upsampling n_src -> n_dst samples,
+// with the pixel-centre mapping of cv::resize(INTER_LINEAR): index i0 and the weight of i0 + 1.
 void bilinear_source(int dst, int n_dst, int n_src, int* i0, float* frac) {
   double s = (dst + 0.5) * static_cast<double>(n_src) / n_dst - 0.5;
   if (s < 0) s = 0;
@@ -51,7 +51,8 @@ void apply_dex(DepthImage& depth, Rng& rng, const DepthNoiseParams& p) {
   }
 }
 
-void apply_stereo(DepthImage& depth, const PinholeIntrinsics& K, Rng& rng, const DepthNoiseParams& p) {
+void apply_stereo(DepthImage& depth, const PinholeIntrinsics& K, Rng& rng,
+                  const DepthNoiseParams& p) {
   const double k = p.stereo_disparity_sigma / (K.fx * p.stereo_baseline);
   for (float& d : depth.data) {
     if (!(d > 0)) continue;
@@ -76,15 +77,18 @@ void check_depth_noise_model(const std::string& model) {
   throw InputError("unknown depth noise model '" + model + "'; expected one of: none, dex, stereo");
 }
 
-void apply_depth_noise(DepthImage& depth, const std::string& model, const PinholeIntrinsics& K, Rng& rng,
-                       const DepthNoiseParams& params) {
+void apply_depth_noise(DepthImage& depth, const std::string& model, const PinholeIntrinsics& K,
+                       Rng& rng, const DepthNoiseParams& params) {
   check_depth_noise_model(model);
   if (model == "none") return;
   if (depth.width != K.width || depth.height != K.height)
-    throw InputError("depth noise: image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
-                     " but the intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
-  if (model == "dex") apply_dex(depth, rng, params);
-  else apply_stereo(depth, K, rng, params);
+    throw InputError("depth noise: image is " + std::to_string(depth.width) + "x" +
+                     std::to_string(depth.height) + " but the intrinsics are " +
+                     std::to_string(K.width) + "x" + std::to_string(K.height));
+  if (model == "dex")
+    apply_dex(depth, rng, params);
+  else
+    apply_stereo(depth, K, rng, params);
 }
 
 }  // namespace nbvgrasp::sim

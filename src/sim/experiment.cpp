@@ -29,7 +29,9 @@
 #include "nbvgrasp/perception/detector.hpp"
 #include "nbvgrasp/planning/policy.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/sim/scene_generator.hpp"
 #include "nbvgrasp/sim/trial.hpp"
 
 namespace nbvgrasp::sim {
@@ -63,7 +65,7 @@ class SpecParser {
     if (!root.IsMap()) fail("", "expected a mapping at the top level (experiment, policies, scenes, ...)");
     check_keys(root, "",
                {"experiment", "description", "base_config", "backend", "overrides", "policies", "scenes",
-                "trial_seeds", "sweeps", "sweep_mode"});
+                "trial_seeds", "sweeps", "sweep_mode", "metrics"});
     ExperimentSpec spec;
     spec.source = source_;
     spec.name = require_string(root, "experiment");
@@ -115,6 +117,13 @@ class SpecParser {
       const YAML::Node& s = root["trial_seeds"];
       if (!(s.IsScalar() && s.as<std::string>() == "scene"))
         spec.trial_seeds = seed_list(s, "trial_seeds", /*allow_scene=*/true);
+    }
+
+    if (root["metrics"]) {
+      const std::string m = scalar(root["metrics"], "metrics");
+      if (m == "true") spec.metrics = true;
+      else if (m == "false") spec.metrics = false;
+      else fail("metrics", "'" + m + "' is not true or false");
     }
 
     if (root["sweep_mode"]) {
@@ -390,6 +399,14 @@ std::vector<std::string> experiment_files(const std::string& dir, const std::str
   return out;
 }
 
+// Scene generation of `scenes.generate`: the generator's defaults (4-8 objects, >= 70 % occlusion, ODE
+// settling) with the spec's kind.
+SceneGeneratorOptions generator_options(const ExperimentSpec& spec) {
+  SceneGeneratorOptions o;
+  o.kind = spec.scenes.kind;
+  return o;
+}
+
 }  // namespace
 
 ExperimentSpec parse_experiment_spec(const std::string& yaml_text, const std::string& source,
@@ -416,9 +433,15 @@ ExpandedExperiment expand_experiment(const ExperimentSpec& spec, const ObjectCat
   // Scenes.
   std::set<std::string> ids;
   if (spec.scenes.generated) {
-    // Seeded generation needs the SceneGenerator (DESIGN section 6), which this build does not have yet.
-    throw ConfigError(src + ": scenes.generate: scene generation is not available in this build; list scene "
-                      "files under scenes.files instead");
+    SceneGenerator check(catalog, spec.base, generator_options(spec));  // bad options fail here, not per trial
+    for (const std::uint64_t seed : spec.scenes.seeds) {
+      SceneRef ref;
+      ref.id = spec.scenes.kind + "-" + std::to_string(seed);
+      ref.seed = seed;
+      if (!ids.insert(ref.id).second) continue;
+      ex.scenes.push_back(ref);
+      ex.loaded_scenes.emplace_back();
+    }
   }
   for (std::size_t i = 0; i < spec.scenes.files.size(); ++i) {
     const std::string& file = spec.scenes.files[i];
@@ -588,6 +611,64 @@ ResultsFile read_results_file(const std::string& path) {
   return out;
 }
 
+namespace {
+
+// Generated scenes of one run: each made once (by whichever worker needs it first) and kept on disk, so
+// every policy, sweep value and later run of the experiment sees the same bytes.
+class SceneProvider {
+ public:
+  SceneProvider(const ExperimentSpec& spec, const ExpandedExperiment& ex, const ObjectCatalog& catalog,
+                const std::string& out_dir)
+      : spec_(spec), ex_(ex), catalog_(catalog), dir_(out_dir + "/scenes"), slots_(ex.scenes.size()) {}
+
+  /// The scene of trial scene index i; throws the generator's error (recorded as that trial's error).
+  const Scene& get(std::size_t i) {
+    if (!spec_.scenes.generated) return ex_.loaded_scenes[i];
+    Slot& slot = slots_[i];
+    std::lock_guard<std::mutex> lock(slot.mutex);
+    if (!slot.done) {
+      slot.done = true;
+      try {
+        slot.scene = load_or_generate(ex_.scenes[i]);
+      } catch (const std::exception& e) {
+        slot.error = std::string("scene ") + ex_.scenes[i].id + ": " + e.what();
+      }
+    }
+    if (!slot.error.empty()) throw InfeasibleError(slot.error);
+    return slot.scene;
+  }
+
+ private:
+  struct Slot {
+    std::mutex mutex;
+    bool done = false;
+    Scene scene;
+    std::string error;
+  };
+
+  Scene load_or_generate(const SceneRef& ref) {
+    const std::string path = dir_ + "/" + ref.id + ".json";
+    if (fs::exists(path)) return load_scene(path, catalog_);
+    const SceneGenerator generator(catalog_, spec_.base, generator_options(spec_));
+    Scene scene = generator.generate(ref.seed).scene;
+    std::error_code ec;
+    fs::create_directories(dir_, ec);
+    const std::string tmp = path + ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(ref.seed);
+    save_scene(tmp, scene);
+    fs::rename(tmp, path, ec);  // atomic: a killed run never leaves half a scene behind
+    if (ec) throw InputError(path + ": cannot store the generated scene: " + ec.message());
+    return scene;
+  }
+
+  const ExperimentSpec& spec_;
+  const ExpandedExperiment& ex_;
+  const ObjectCatalog& catalog_;
+  std::string dir_;
+  std::vector<Slot> slots_;
+};
+
+}  // namespace
+
 ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog& catalog,
                                  const robot::PandaModel& robot, const ExperimentOptions& options) {
   if (options.jobs < 1) throw InputError("--jobs " + std::to_string(options.jobs) + ": must be at least 1");
@@ -665,6 +746,8 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
     note("resuming: " + std::to_string(summary.skipped) + " of " + std::to_string(summary.shard_trials) +
          " trials of this shard are already in " + options.out_dir);
 
+  SceneProvider scenes(spec, ex, catalog, options.out_dir);
+  eval::MeshQueryCache mesh_cache;
   // Workers take the pending trials in order; the output lock serialises appends and progress.
   std::mutex out_mutex;
   std::size_t next = 0;
@@ -681,16 +764,20 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
   };
   auto worker = [&]() {
     while (const TrialSpec* t = take()) {
-      const Scene& scene = ex.loaded_scenes[t->scene];
       std::string line, outcome;
+      std::string scene_name = ex.scenes[t->scene].id;
       try {
+        const Scene& scene = scenes.get(t->scene);
+        scene_name = scene.name;
         TrialOptions topt;
         topt.seed = t->seed;
+        topt.metrics = spec.metrics;
+        topt.mesh_cache = &mesh_cache;
         const TrialResult r = run_trial(scene, catalog, robot, t->config, topt);
         line = trial_record(spec, *t, trial_result_to_json(r));
         outcome = to_string(r.outcome);
       } catch (const std::exception& e) {
-        line = error_record(spec, *t, scene.name, e.what());
+        line = error_record(spec, *t, scene_name, e.what());
         outcome = "error";
       }
       std::lock_guard<std::mutex> lock(out_mutex);

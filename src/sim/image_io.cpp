@@ -17,7 +17,8 @@ void write_png(const std::string& path, const cv::Mat& mat) {
   } catch (const cv::Exception& e) {
     throw InputError(path + ": cannot write PNG: " + e.what());
   }
-  if (!ok) throw InputError(path + ": cannot write PNG (does the directory exist and end in .png?)");
+  if (!ok)
+    throw InputError(path + ": cannot write PNG (does the directory exist and end in .png?)");
 }
 
 cv::Mat read_png(const std::string& path, int flags) {
@@ -39,7 +40,8 @@ std::string describe(const cv::Mat& m) {
 
 template <class T>
 void check_size(const Image<T>& image, const std::string& path) {
-  if (image.width <= 0 || image.height <= 0 || image.data.size() != static_cast<std::size_t>(image.width) * image.height)
+  if (image.width <= 0 || image.height <= 0 ||
+      image.data.size() != static_cast<std::size_t>(image.width) * image.height)
     throw InputError(path + ": cannot write an empty or inconsistent image");
 }
 
@@ -51,7 +53,8 @@ void write_depth_png_mm(const std::string& path, const DepthImage& depth) {
   for (int v = 0; v < depth.height; ++v)
     for (int u = 0; u < depth.width; ++u) {
       const double mm = std::round(static_cast<double>(depth.at(u, v)) * 1000.0);
-      mat.at<std::uint16_t>(v, u) = std::isfinite(mm) && mm > 0 && mm <= 65535 ? static_cast<std::uint16_t>(mm) : 0;
+      mat.at<std::uint16_t>(v, u) =
+          std::isfinite(mm) && mm > 0 && mm <= 65535 ? static_cast<std::uint16_t>(mm) : 0;
     }
   write_png(path, mat);
 }
@@ -59,10 +62,12 @@ void write_depth_png_mm(const std::string& path, const DepthImage& depth) {
 DepthImage read_depth_png_mm(const std::string& path) {
   const cv::Mat mat = read_png(path, cv::IMREAD_UNCHANGED);
   if (mat.depth() != CV_16U || mat.channels() != 1)
-    throw InputError(path + ": expected a 16-bit single-channel depth PNG in millimetres, got " + describe(mat));
+    throw InputError(path + ": expected a 16-bit single-channel depth PNG in millimetres, got " +
+                     describe(mat));
   DepthImage depth(mat.cols, mat.rows);
   for (int v = 0; v < mat.rows; ++v)
-    for (int u = 0; u < mat.cols; ++u) depth.at(u, v) = static_cast<float>(mat.at<std::uint16_t>(v, u) * 0.001);
+    for (int u = 0; u < mat.cols; ++u)
+      depth.at(u, v) = static_cast<float>(mat.at<std::uint16_t>(v, u) * 0.001);
   return depth;
 }
 
@@ -77,11 +82,13 @@ void write_instance_png(const std::string& path, const InstanceImage& instance) 
 InstanceImage read_instance_png(const std::string& path) {
   const cv::Mat mat = read_png(path, cv::IMREAD_UNCHANGED);
   if ((mat.depth() != CV_16U && mat.depth() != CV_8U) || mat.channels() != 1)
-    throw InputError(path + ": expected a single-channel 8- or 16-bit instance PNG, got " + describe(mat));
+    throw InputError(path + ": expected a single-channel 8- or 16-bit instance PNG, got " +
+                     describe(mat));
   InstanceImage out(mat.cols, mat.rows);
   for (int v = 0; v < mat.rows; ++v)
     for (int u = 0; u < mat.cols; ++u)
-      out.at(u, v) = mat.depth() == CV_16U ? mat.at<std::uint16_t>(v, u) : mat.at<std::uint8_t>(v, u);
+      out.at(u, v) =
+          mat.depth() == CV_16U ? mat.at<std::uint16_t>(v, u) : mat.at<std::uint8_t>(v, u);
   return out;
 }
 
@@ -112,11 +119,13 @@ RgbImage read_rgb_png(const std::string& path) {
 Mask read_mask_png(const std::string& path) {
   const cv::Mat mat = read_png(path, cv::IMREAD_UNCHANGED);
   if ((mat.depth() != CV_16U && mat.depth() != CV_8U) || mat.channels() != 1)
-    throw InputError(path + ": expected a single-channel 8- or 16-bit mask PNG, got " + describe(mat));
+    throw InputError(path + ": expected a single-channel 8- or 16-bit mask PNG, got " +
+                     describe(mat));
   Mask out(mat.cols, mat.rows);
   for (int v = 0; v < mat.rows; ++v)
     for (int u = 0; u < mat.cols; ++u) {
-      const unsigned x = mat.depth() == CV_16U ? mat.at<std::uint16_t>(v, u) : mat.at<std::uint8_t>(v, u);
+      const unsigned x =
+          mat.depth() == CV_16U ? mat.at<std::uint16_t>(v, u) : mat.at<std::uint8_t>(v, u);
       out.at(u, v) = x != 0 ? 1 : 0;
     }
   return out;

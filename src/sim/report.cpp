@@ -88,6 +88,17 @@ std::string text(const json& j, const char* field, const std::string& where) {
   return it->get<std::string>();
 }
 
+// An optional string field: absent gives `fallback`, any other type is an error (json::value()
+// would throw a json::type_error that names neither the file nor the field).
+std::string optional_text(const json& j, const char* field, const std::string& fallback,
+                          const std::string& where) {
+  const auto it = j.find(field);
+  if (it == j.end()) return fallback;
+  if (!it->is_string())
+    throw InputError(where + ": " + field + ": expected a string, got " + it->type_name());
+  return it->get<std::string>();
+}
+
 std::vector<double> per_view_coverage(const json& j) {
   std::vector<double> out;
   const auto it = j.find("view_records");
@@ -108,17 +119,17 @@ Rec parse_record(const json& j, const std::string& where) {
   if (!j.is_object()) throw InputError(where + ": expected a JSON object");
   Rec r;
   r.where = where;
-  r.experiment = j.value("experiment", std::string());
-  r.key = j.value("key", std::string());
-  r.backend = j.value("backend", std::string());
+  r.experiment = optional_text(j, "experiment", "", where);
+  r.key = optional_text(j, "key", "", where);
+  r.backend = optional_text(j, "backend", "", where);
   r.policy = text(j, "policy", where);
   r.outcome = text(j, "outcome", where);
   static const std::set<std::string> outcomes = {"success", "abort", "grasp-failure", "physics-error", "error"};
   if (!outcomes.count(r.outcome))
     throw InputError(where + ": outcome: '" + r.outcome +
                      "' is not one of success, abort, grasp-failure, physics-error, error");
-  r.outcome_type = j.value("outcome_type", r.outcome);
-  r.message = j.value("message", std::string());
+  r.outcome_type = optional_text(j, "outcome_type", r.outcome, where);
+  r.message = optional_text(j, "message", "", where);
   if (j.contains("sweep") && j["sweep"].is_object())
     for (auto it = j["sweep"].begin(); it != j["sweep"].end(); ++it)
       r.sweep.emplace_back(it.key(), it->is_string() ? it->get<std::string>() : it->dump());
@@ -135,8 +146,9 @@ Rec parse_record(const json& j, const std::string& where) {
   if (!r.key.empty()) {
     r.sort_id = r.key;
   } else {
-    r.sort_id = "scene=" + j.value("scene", std::string()) + "|seed=" + (j.contains("seed") ? j["seed"].dump() : "") +
-                "|policy=" + r.policy + "|backend=" + r.backend;
+    r.sort_id = "scene=" + optional_text(j, "scene", "", where) +
+                "|seed=" + (j.contains("seed") ? j["seed"].dump() : "") + "|policy=" + r.policy +
+                "|backend=" + r.backend;
   }
   return r;
 }
@@ -186,7 +198,20 @@ Report build_report(const std::vector<std::string>& jsonl_files) {
       ++line_no;
       if (line != rf.lines[index]) continue;
       const std::string where = file + ":" + std::to_string(line_no);
-      Rec r = parse_record(json::parse(line), where);
+      // Records nest a few levels; the bound keeps dump() of sweep values off the stack limit.
+      constexpr int kMaxDepth = 64;
+      json parsed;
+      try {
+        parsed = json::parse(line, [&](int depth, json::parse_event_t, json&) {
+          if (depth > kMaxDepth)
+            throw InputError(where + ": JSON nested deeper than " + std::to_string(kMaxDepth) +
+                             " levels");
+          return true;
+        });
+      } catch (const json::exception& e) {
+        throw InputError(where + ": not a valid JSON record: " + e.what());
+      }
+      Rec r = parse_record(parsed, where);
       if (!r.key.empty()) {
         const auto [it, inserted] = seen.emplace(std::make_pair(r.experiment, r.key), where);
         if (!inserted)

@@ -16,28 +16,30 @@ namespace {
 constexpr int kSubpixelBits = 8;
 constexpr double kSubpixel = 1 << kSubpixelBits;
 constexpr double kGuardPx = 4096.0;
-// Bounding boxes at least this wide are filled by per-row spans instead of per-pixel edge tests (both
-// cover exactly the same pixels; the knob exists to check that).
+// Bounding boxes at least this wide are filled by per-row spans instead of per-pixel edge tests
+// (both cover exactly the same pixels; the knob exists to check that).
 #ifndef NBVGRASP_RASTER_SPAN_MIN_WIDTH
 #define NBVGRASP_RASTER_SPAN_MIN_WIDTH 8
 #endif
 constexpr int kSpanMinWidth = NBVGRASP_RASTER_SPAN_MIN_WIDTH;
 
 // Vertex classification bits against the clip volume (near plane + guard band) and the far plane.
-constexpr std::uint8_t kOutNear = 1, kOutLeft = 2, kOutRight = 4, kOutTop = 8, kOutBottom = 16, kBeyondFar = 32;
+constexpr std::uint8_t kOutNear = 1, kOutLeft = 2, kOutRight = 4, kOutTop = 8, kOutBottom = 16,
+                       kBeyondFar = 32;
 constexpr std::uint8_t kOutClip = kOutNear | kOutLeft | kOutRight | kOutTop | kOutBottom;
 
 struct Plane {
-  // 1 / z = a u + b v + c at pixel (u, v): exact for a planar triangle since 1/z is affine in the image.
+  // 1 / z = a u + b v + c at pixel (u, v): exact for a planar triangle since 1/z is affine in the
+  // image.
   double a, b, c;
 };
 
 struct Target {
   int width, height;
   float inv_near;
-  float* inv_depth;           // 1 / z of the nearest hit so far; initialised to 1 / far
+  float* inv_depth;  // 1 / z of the nearest hit so far; initialised to 1 / far
   std::uint16_t* label;
-  Rgb* rgb;                   // flat-shaded colour (only when shading)
+  Rgb* rgb;  // flat-shaded colour (only when shading)
 };
 
 struct FixedVertex {
@@ -55,14 +57,16 @@ inline bool owns_edge(std::int64_t dx, std::int64_t dy) { return dy > 0 || (dy =
 // Rasterizes a triangle whose fixed-point vertices have positive signed area
 // (x1 - x0)(y2 - y0) - (y1 - y0)(x2 - x0) > 0 (pixel coordinates, v down).
 template <bool kShade>
-void raster_triangle(const Target& t, FixedVertex p0, FixedVertex p1, FixedVertex p2, const Plane& plane,
-                     std::uint16_t label, Rgb color) {
+void raster_triangle(const Target& t, FixedVertex p0, FixedVertex p1, FixedVertex p2,
+                     const Plane& plane, std::uint16_t label, Rgb color) {
   const std::int64_t min_x = std::min({p0.x, p1.x, p2.x}), max_x = std::max({p0.x, p1.x, p2.x});
   const std::int64_t min_y = std::min({p0.y, p1.y, p2.y}), max_y = std::max({p0.y, p1.y, p2.y});
   // Pixel centres are at integer coordinates: the covered columns are ceil(min_x) .. floor(max_x).
-  const int u0 = static_cast<int>(std::max<std::int64_t>((min_x + (1 << kSubpixelBits) - 1) >> kSubpixelBits, 0));
+  const int u0 = static_cast<int>(
+      std::max<std::int64_t>((min_x + (1 << kSubpixelBits) - 1) >> kSubpixelBits, 0));
   const int u1 = static_cast<int>(std::min<std::int64_t>(max_x >> kSubpixelBits, t.width - 1));
-  const int v0 = static_cast<int>(std::max<std::int64_t>((min_y + (1 << kSubpixelBits) - 1) >> kSubpixelBits, 0));
+  const int v0 = static_cast<int>(
+      std::max<std::int64_t>((min_y + (1 << kSubpixelBits) - 1) >> kSubpixelBits, 0));
   const int v1 = static_cast<int>(std::min<std::int64_t>(max_y >> kSubpixelBits, t.height - 1));
   if (u0 > u1 || v0 > v1) return;
 
@@ -108,18 +112,22 @@ void raster_triangle(const Target& t, FixedVertex p0, FixedVertex p1, FixedVerte
     }
     return;
   }
-  // Wide triangles: solve each edge inequality w + s k >= 0 for the covered span [lo, hi] of every row
-  // (the same pixels as the per-pixel test, without visiting the empty part of the bounding box).
+  // Wide triangles: solve each edge inequality w + s k >= 0 for the covered span [lo, hi] of every
+  // row (the same pixels as the per-pixel test, without visiting the empty part of the bounding
+  // box).
   const int last = u1 - u0;
   for (int v = v0; v <= v1; ++v) {
     int lo = 0, hi = last;
     const std::int64_t w[3] = {row0, row1, row2}, step[3] = {step_u0, step_u1, step_u2};
     for (int e = 0; e < 3 && lo <= hi; ++e) {
       if (step[e] > 0) {
-        if (w[e] < 0) lo = static_cast<int>(std::max<std::int64_t>(lo, (-w[e] + step[e] - 1) / step[e]));
+        if (w[e] < 0)
+          lo = static_cast<int>(std::max<std::int64_t>(lo, (-w[e] + step[e] - 1) / step[e]));
       } else if (step[e] < 0) {
-        if (w[e] < 0) hi = -1;
-        else hi = static_cast<int>(std::min<std::int64_t>(hi, w[e] / -step[e]));
+        if (w[e] < 0)
+          hi = -1;
+        else
+          hi = static_cast<int>(std::min<std::int64_t>(hi, w[e] / -step[e]));
       } else if (w[e] < 0) {
         hi = -1;
       }
@@ -170,16 +178,19 @@ inline std::uint8_t to_byte(float x) {
   return static_cast<std::uint8_t>(std::lround(std::clamp(x, 0.0f, 1.0f) * 255.0f));
 }
 
-// Flat shading with a headlight: intensity 0.35 + 0.65 |cos| of the angle between the face normal n and the
-// viewing direction to the face centroid (n . centroid = d for a point of the face's plane).
-inline Rgb shade_face(const Eigen::Vector3f& color, const Eigen::Vector3d& n, double d, const Eigen::Vector3d& centroid) {
+// Flat shading with a headlight: intensity 0.35 + 0.65 |cos| of the angle between the face normal n
+// and the viewing direction to the face centroid (n . centroid = d for a point of the face's
+// plane).
+inline Rgb shade_face(const Eigen::Vector3f& color, const Eigen::Vector3d& n, double d,
+                      const Eigen::Vector3d& centroid) {
   const double cosine = std::abs(d) / (n.norm() * centroid.norm());
   const float intensity = static_cast<float>(0.35 + 0.65 * std::min(1.0, cosine));
-  return {to_byte(color.x() * intensity), to_byte(color.y() * intensity), to_byte(color.z() * intensity)};
+  return {to_byte(color.x() * intensity), to_byte(color.y() * intensity),
+          to_byte(color.z() * intensity)};
 }
 
-// Per-thread scratch of the vertex stage, kept between calls: fresh multi-megabyte allocations per frame
-// cost more in page faults than the rasterization itself.
+// Per-thread scratch of the vertex stage, kept between calls: fresh multi-megabyte allocations per
+// frame cost more in page faults than the rasterization itself.
 struct Scratch {
   std::vector<Eigen::Vector3f> cam;
   std::vector<FixedVertex> fixed;
@@ -196,13 +207,16 @@ void reset_image(Image<T>& image, int w, int h, const T& value) {
 
 }  // namespace
 
-RgbdRenderer::RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog, const RendererOptions& options)
+RgbdRenderer::RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog,
+                           const RendererOptions& options)
     : options_(options) {
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& so = scene.objects[i];
     const std::string where = "scene '" + scene.name + "': objects[" + std::to_string(i) + "]";
-    if (!catalog.contains(so.id)) throw InputError(where + ".id: unknown object id '" + so.id + "'");
-    if (!is_valid_pose(so.T_world_object)) throw InputError(where + ".pose: not a finite rigid transform");
+    if (!catalog.contains(so.id))
+      throw InputError(where + ".id: unknown object id '" + so.id + "'");
+    if (!is_valid_pose(so.T_world_object))
+      throw InputError(where + ".pose: not a finite rigid transform");
     const TriangleMesh& mesh = catalog.render_mesh(so.id);
     ObjectMesh m;
     m.vertices.reserve(mesh.vertices.size());
@@ -245,13 +259,17 @@ int RgbdRenderer::num_objects() const {
 }
 
 const Pose& RgbdRenderer::object_pose(int i) const {
-  if (i < 0 || i >= num_objects()) throw InputError("renderer: object index " + std::to_string(i) + " out of range");
+  if (i < 0 || i >= num_objects())
+    throw InputError("renderer: object index " + std::to_string(i) + " out of range");
   return objects_[static_cast<std::size_t>(i)].T_world_object;
 }
 
 void RgbdRenderer::set_object_pose(int i, const Pose& T_world_object) {
-  if (i < 0 || i >= num_objects()) throw InputError("renderer: object index " + std::to_string(i) + " out of range");
-  if (!is_valid_pose(T_world_object)) throw InputError("renderer: pose of object " + std::to_string(i) + " is not a finite rigid transform");
+  if (i < 0 || i >= num_objects())
+    throw InputError("renderer: object index " + std::to_string(i) + " out of range");
+  if (!is_valid_pose(T_world_object))
+    throw InputError("renderer: pose of object " + std::to_string(i) +
+                     " is not a finite rigid transform");
   objects_[static_cast<std::size_t>(i)].T_world_object = T_world_object;
 }
 
@@ -261,22 +279,23 @@ std::size_t RgbdRenderer::num_triangles() const {
   return n;
 }
 
-RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far,
-                               RenderChannels channels) const {
+RgbdFrame RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near,
+                               double far, RenderChannels channels) const {
   RgbdFrame frame;
   render(T_world_camera, K, near, far, frame, channels);
   return frame;
 }
 
-void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far,
-                          RgbdFrame& frame, RenderChannels channels) const {
+void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near,
+                          double far, RgbdFrame& frame, RenderChannels channels) const {
   K.validate();
   if (!(std::isfinite(near) && std::isfinite(far) && near >= 1e-4 && far > near)) {
     std::ostringstream os;
     os << "render: need 1e-4 <= near < far (finite), got near = " << near << ", far = " << far;
     throw InputError(os.str());
   }
-  if (!is_valid_pose(T_world_camera)) throw InputError("render: T_world_camera is not a finite rigid transform");
+  if (!is_valid_pose(T_world_camera))
+    throw InputError("render: T_world_camera is not a finite rigid transform");
   const bool shade = channels == RenderChannels::kAll;
 
   frame.intrinsics = K;
@@ -291,16 +310,23 @@ void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K
   } else {
     frame.rgb = RgbImage();
   }
-  Target target{K.width, K.height, static_cast<float>(1.0 / near), frame.depth.data.data(), frame.instance.data.data(),
+  Target target{K.width,
+                K.height,
+                static_cast<float>(1.0 / near),
+                frame.depth.data.data(),
+                frame.instance.data.data(),
                 shade ? frame.rgb.data.data() : nullptr};
 
   const ClipFrustum frustum{(-kGuardPx - K.cx) / K.fx, (K.width - 1 + kGuardPx - K.cx) / K.fx,
-                            (-kGuardPx - K.cy) / K.fy, (K.height - 1 + kGuardPx - K.cy) / K.fy, near};
-  // Inward unit normals of the four side planes of the image frustum (pixel centres at the border +- 0.5).
+                            (-kGuardPx - K.cy) / K.fy, (K.height - 1 + kGuardPx - K.cy) / K.fy,
+                            near};
+  // Inward unit normals of the four side planes of the image frustum (pixel centres at the border
+  // +- 0.5).
   const double xl = (-0.5 - K.cx) / K.fx, xr = (K.width - 0.5 - K.cx) / K.fx;
   const double yt = (-0.5 - K.cy) / K.fy, yb = (K.height - 0.5 - K.cy) / K.fy;
-  const Eigen::Vector3d side_normals[4] = {Eigen::Vector3d(1, 0, -xl).normalized(), Eigen::Vector3d(-1, 0, xr).normalized(),
-                                           Eigen::Vector3d(0, 1, -yt).normalized(), Eigen::Vector3d(0, -1, yb).normalized()};
+  const Eigen::Vector3d side_normals[4] = {
+      Eigen::Vector3d(1, 0, -xl).normalized(), Eigen::Vector3d(-1, 0, xr).normalized(),
+      Eigen::Vector3d(0, 1, -yt).normalized(), Eigen::Vector3d(0, -1, yb).normalized()};
 
   thread_local Scratch scratch;
   if (scratch.cam.size() < max_vertices_) {
@@ -369,9 +395,12 @@ void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K
         // Front faces (outward normal toward the camera) have negative area in (u, v) with v down.
         if (area == 0 || (area > 0 && !m.two_sided)) continue;
         if (area < 0) std::swap(p1, p2);
-        // Quick reject before the plane set-up: most faces of a 16k-face object cover no pixel centre.
-        const std::int64_t min_x = std::min({p0.x, p1.x, p2.x}), max_x = std::max({p0.x, p1.x, p2.x});
-        const std::int64_t min_y = std::min({p0.y, p1.y, p2.y}), max_y = std::max({p0.y, p1.y, p2.y});
+        // Quick reject before the plane set-up: most faces of a 16k-face object cover no pixel
+        // centre.
+        const std::int64_t min_x = std::min({p0.x, p1.x, p2.x}),
+                           max_x = std::max({p0.x, p1.x, p2.x});
+        const std::int64_t min_y = std::min({p0.y, p1.y, p2.y}),
+                           max_y = std::max({p0.y, p1.y, p2.y});
         if (((min_x + (1 << kSubpixelBits) - 1) >> kSubpixelBits) > (max_x >> kSubpixelBits) ||
             ((min_y + (1 << kSubpixelBits) - 1) >> kSubpixelBits) > (max_y >> kSubpixelBits))
           continue;
@@ -382,8 +411,10 @@ void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K
         const Plane plane{n.x() * inv_fx / d, n.y() * inv_fy / d,
                           (n.z() - n.x() * K.cx * inv_fx - n.y() * K.cy * inv_fy) / d};
         if (shade) {
-          const Eigen::Vector3d centroid = (q0 + cam[i1].cast<double>() + cam[i2].cast<double>()) / 3.0;
-          raster_triangle<true>(target, p0, p1, p2, plane, label, shade_face(m.color, n, d, centroid));
+          const Eigen::Vector3d centroid =
+              (q0 + cam[i1].cast<double>() + cam[i2].cast<double>()) / 3.0;
+          raster_triangle<true>(target, p0, p1, p2, plane, label,
+                                shade_face(m.color, n, d, centroid));
         } else {
           raster_triangle<false>(target, p0, p1, p2, plane, label, Rgb{});
         }
@@ -391,7 +422,8 @@ void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K
       }
 
       // Slow path: clip in 3D against the near plane and the guard band, then fan-triangulate.
-      const Eigen::Vector3d q0 = cam[i0].cast<double>(), q1 = cam[i1].cast<double>(), q2 = cam[i2].cast<double>();
+      const Eigen::Vector3d q0 = cam[i0].cast<double>(), q1 = cam[i1].cast<double>(),
+                            q2 = cam[i2].cast<double>();
       const Eigen::Vector3d n = (q1 - q0).cross(q2 - q0);
       const double d = n.dot(q0);
       // d < 0: the face's normal points toward the camera centre (front face).
@@ -404,14 +436,17 @@ void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K
       if (count < 3) continue;
       FixedVertex pts[16];
       for (int j = 0; j < count; ++j)
-        pts[j] = to_fixed(K.fx * poly[j].x() / poly[j].z() + K.cx, K.fy * poly[j].y() / poly[j].z() + K.cy);
+        pts[j] = to_fixed(K.fx * poly[j].x() / poly[j].z() + K.cx,
+                          K.fy * poly[j].y() / poly[j].z() + K.cy);
       for (int j = 1; j + 1 < count; ++j) {
         FixedVertex a = pts[0], b = pts[j], c = pts[j + 1];
         const std::int64_t area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
         if (area == 0) continue;
         if (area < 0) std::swap(b, c);
-        if (shade) raster_triangle<true>(target, a, b, c, plane, label, color);
-        else raster_triangle<false>(target, a, b, c, plane, label, Rgb{});
+        if (shade)
+          raster_triangle<true>(target, a, b, c, plane, label, color);
+        else
+          raster_triangle<false>(target, a, b, c, plane, label, Rgb{});
       }
     }
   }
@@ -420,7 +455,8 @@ void RgbdRenderer::render(const Pose& T_world_camera, const PinholeIntrinsics& K
   float* depth = frame.depth.data.data();
   const std::uint16_t* label = frame.instance.data.data();
   const std::size_t num_pixels = frame.depth.data.size();
-  for (std::size_t i = 0; i < num_pixels; ++i) depth[i] = label[i] == kBackgroundLabel ? 0.0f : 1.0f / depth[i];
+  for (std::size_t i = 0; i < num_pixels; ++i)
+    depth[i] = label[i] == kBackgroundLabel ? 0.0f : 1.0f / depth[i];
 }
 
 }  // namespace nbvgrasp::sim

@@ -19,8 +19,8 @@ using nlohmann::json;
 
 constexpr const char* kFormat = "nbvgrasp-scene-1";
 
-// Shortest decimal that parses back to the same double (at most 17 significant digits), so files are
-// both exact and readable ("0.5", not "0.50000000000000000").
+// Shortest decimal that parses back to the same double (at most 17 significant digits), so files
+// are both exact and readable ("0.5", not "0.50000000000000000").
 std::string format_number(double x) {
   if (x == 0.0) return std::signbit(x) ? "-0" : "0";
   char buf[40];
@@ -35,15 +35,26 @@ std::string quote(const std::string& s) {
   std::string out = "\"";
   for (const char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+          std::snprintf(buf, sizeof(buf), "\\u%04x",
+                        static_cast<unsigned>(static_cast<unsigned char>(c)));
           out += buf;
         } else {
           out += c;
@@ -79,18 +90,23 @@ Eigen::VectorXd number_array(const json& j, std::size_t n, const std::string& wh
   for (std::size_t i = 0; i < n; ++i) {
     // Bare NaN/Infinity tokens were turned into null by replace_non_finite_tokens.
     if (j[i].is_null())
-      throw InputError(where + "[" + std::to_string(i) + "]: NaN, Infinity or null is not a finite number");
+      throw InputError(where + "[" + std::to_string(i) +
+                       "]: NaN, Infinity or null is not a finite number");
     if (!j[i].is_number())
-      throw InputError(where + "[" + std::to_string(i) + "]: expected a finite number, got " + j[i].dump());
+      throw InputError(where + "[" + std::to_string(i) + "]: expected a finite number, got " +
+                       j[i].dump());
     const double x = j[i].get<double>();
-    if (!std::isfinite(x)) throw InputError(where + "[" + std::to_string(i) + "]: number is not finite");
+    if (!std::isfinite(x))
+      throw InputError(where + "[" + std::to_string(i) + "]: number is not finite");
     out[static_cast<Eigen::Index>(i)] = x;
   }
   return out;
 }
 
 Pose parse_pose_json(const json& j, const std::string& where) {
-  if (!j.is_object()) throw InputError(where + ": expected {\"position\": [x, y, z], \"quaternion\": [qx, qy, qz, qw]}");
+  if (!j.is_object())
+    throw InputError(where +
+                     ": expected {\"position\": [x, y, z], \"quaternion\": [qx, qy, qz, qw]}");
   check_keys(j, {"position", "quaternion"}, where);
   if (!j.contains("position")) throw InputError(where + ": missing field 'position'");
   if (!j.contains("quaternion")) throw InputError(where + ": missing field 'quaternion'");
@@ -110,8 +126,8 @@ Pose parse_pose_json(const json& j, const std::string& where) {
   return T;
 }
 
-// JSON has no NaN or Infinity, but Python's json module writes them. Replace such bare tokens (outside
-// strings) by null so that the error can name the field instead of a parser offset.
+// JSON has no NaN or Infinity, but Python's json module writes them. Replace such bare tokens
+// (outside strings) by null so that the error can name the field instead of a parser offset.
 std::string replace_non_finite_tokens(const std::string& text) {
   std::string out;
   out.reserve(text.size());
@@ -120,8 +136,10 @@ std::string replace_non_finite_tokens(const std::string& text) {
     const char c = text[i];
     if (in_string) {
       out += c;
-      if (c == '\\' && i + 1 < text.size()) out += text[++i];
-      else if (c == '"') in_string = false;
+      if (c == '\\' && i + 1 < text.size())
+        out += text[++i];
+      else if (c == '"')
+        in_string = false;
       continue;
     }
     if (c == '"') {
@@ -174,30 +192,45 @@ void validate_scene(const Scene& scene, const ObjectCatalog& catalog, const std:
     throw InputError(source + ": target_index: " + std::to_string(scene.target_index) +
                      " is out of range (-1 for none, or 0.." + std::to_string(n - 1) + ")");
   if (scene.target_index >= 0) {
-    const std::string& cls = catalog.get(scene.objects[static_cast<std::size_t>(scene.target_index)].id).class_name;
+    const std::string& cls =
+        catalog.get(scene.objects[static_cast<std::size_t>(scene.target_index)].id).class_name;
     if (scene.target_class != cls)
-      throw InputError(source + ": target_class: '" + scene.target_class + "' does not match the class '" + cls +
-                       "' of objects[" + std::to_string(scene.target_index) + "]");
+      throw InputError(source + ": target_class: '" + scene.target_class +
+                       "' does not match the class '" + cls + "' of objects[" +
+                       std::to_string(scene.target_index) + "]");
   } else if (!scene.target_class.empty()) {
-    throw InputError(source + ": target_class: '" + scene.target_class + "' given but target_index is -1");
+    throw InputError(source + ": target_class: '" + scene.target_class +
+                     "' given but target_index is -1");
   }
   if (!(scene.occlusion == -1.0 || (scene.occlusion >= 0.0 && scene.occlusion <= 1.0)))
     throw InputError(source + ": occlusion: must be -1 (unknown) or in [0, 1]");
 }
 
-Scene scene_from_json(const std::string& text, const std::string& source, const ObjectCatalog& catalog) {
+Scene scene_from_json(const std::string& text, const std::string& source,
+                      const ObjectCatalog& catalog) {
   json root;
   try {
-    root = json::parse(replace_non_finite_tokens(text));
-  } catch (const json::parse_error& e) {
+    // Scenes nest 5 levels deep; a bound keeps the recursive dump() of error messages off the stack limit.
+    constexpr int kMaxDepth = 64;
+    root = json::parse(replace_non_finite_tokens(text), [&](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxDepth)
+        throw InputError(source + ": JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
+      return true;
+    });
+  } catch (const json::exception& e) {
+    // parse_error and out_of_range (a number such as 1e400 that overflows a double).
     throw InputError(source + ": invalid JSON: " + e.what());
   }
-  if (!root.is_object()) throw InputError(source + ": expected a JSON object with an 'objects' list");
-  check_keys(root, {"format", "name", "seed", "target_index", "target_class", "occlusion", "objects"}, source);
+  if (!root.is_object())
+    throw InputError(source + ": expected a JSON object with an 'objects' list");
+  check_keys(root,
+             {"format", "name", "seed", "target_index", "target_class", "occlusion", "objects"},
+             source);
   if (root.contains("format")) {
     const json& f = root["format"];
     if (!f.is_string() || f.get<std::string>() != kFormat)
-      throw InputError(source + ": format: expected \"" + std::string(kFormat) + "\", got " + f.dump());
+      throw InputError(source + ": format: expected \"" + std::string(kFormat) + "\", got " +
+                       f.dump());
   }
   Scene scene;
   if (root.contains("name")) {
@@ -205,20 +238,25 @@ Scene scene_from_json(const std::string& text, const std::string& source, const 
     scene.name = root["name"].get<std::string>();
   }
   if (root.contains("seed")) {
-    if (!root["seed"].is_number_unsigned() && !(root["seed"].is_number_integer() && root["seed"].get<long long>() >= 0))
-      throw InputError(source + ": seed: expected a non-negative integer, got " + root["seed"].dump());
+    if (!root["seed"].is_number_unsigned() &&
+        !(root["seed"].is_number_integer() && root["seed"].get<long long>() >= 0))
+      throw InputError(source + ": seed: expected a non-negative integer, got " +
+                       root["seed"].dump());
     scene.seed = root["seed"].get<std::uint64_t>();
   }
   if (root.contains("target_index")) {
     if (!root["target_index"].is_number_integer())
-      throw InputError(source + ": target_index: expected an integer, got " + root["target_index"].dump());
+      throw InputError(source + ": target_index: expected an integer, got " +
+                       root["target_index"].dump());
     const long long t = root["target_index"].get<long long>();
     if (t < -1 || t > (1 << 30))
-      throw InputError(source + ": target_index: " + std::to_string(t) + " is out of range (-1 for none, or an object index)");
+      throw InputError(source + ": target_index: " + std::to_string(t) +
+                       " is out of range (-1 for none, or an object index)");
     scene.target_index = static_cast<int>(t);
   }
   if (root.contains("target_class")) {
-    if (!root["target_class"].is_string()) throw InputError(source + ": target_class: expected a string");
+    if (!root["target_class"].is_string())
+      throw InputError(source + ": target_class: expected a string");
     scene.target_class = root["target_class"].get<std::string>();
   }
   if (root.contains("occlusion")) {
@@ -233,7 +271,8 @@ Scene scene_from_json(const std::string& text, const std::string& source, const 
     const std::string where = source + ": objects[" + std::to_string(i++) + "]";
     if (!o.is_object()) throw InputError(where + ": expected {\"id\": ..., \"pose\": ...}");
     check_keys(o, {"id", "pose"}, where);
-    if (!o.contains("id") || !o["id"].is_string()) throw InputError(where + ".id: expected a catalog id string");
+    if (!o.contains("id") || !o["id"].is_string())
+      throw InputError(where + ".id: expected a catalog id string");
     if (!o.contains("pose")) throw InputError(where + ": missing field 'pose'");
     SceneObject so;
     so.id = o["id"].get<std::string>();
@@ -242,8 +281,10 @@ Scene scene_from_json(const std::string& text, const std::string& source, const 
   }
   // A hand-written scene may name the target by index only.
   if (scene.target_index >= 0 && scene.target_index < static_cast<int>(scene.objects.size()) &&
-      scene.target_class.empty() && catalog.contains(scene.objects[static_cast<std::size_t>(scene.target_index)].id))
-    scene.target_class = catalog.get(scene.objects[static_cast<std::size_t>(scene.target_index)].id).class_name;
+      scene.target_class.empty() &&
+      catalog.contains(scene.objects[static_cast<std::size_t>(scene.target_index)].id))
+    scene.target_class =
+        catalog.get(scene.objects[static_cast<std::size_t>(scene.target_index)].id).class_name;
   validate_scene(scene, catalog, source);
   return scene;
 }
@@ -270,7 +311,8 @@ std::string scene_to_json(const Scene& scene) {
     const Eigen::Vector3d p = o.T_world_object.translation();
     const Eigen::Vector4d q = quat_xyzw(o.T_world_object);
     out += i == 0 ? "\n" : ",\n";
-    out += "    {\"id\": " + quote(o.id) + ", \"pose\": {\"position\": " + number_list({p.x(), p.y(), p.z()}) +
+    out += "    {\"id\": " + quote(o.id) +
+           ", \"pose\": {\"position\": " + number_list({p.x(), p.y(), p.z()}) +
            ", \"quaternion\": " + number_list({q[0], q[1], q[2], q[3]}) + "}}";
   }
   out += scene.objects.empty() ? "]\n" : "\n  ]\n";

@@ -32,6 +32,9 @@ struct AntipodalOptions {
                              0.03};  ///< TCP pushed this far below the surface point (m)
   std::vector<double> tangent_yaw_offsets_deg{0.0, -20.0,
                                               20.0};  ///< around the normal-aligned closing
+  /// Also try each scored chord moved to the widest nearby chord of a curved surface
+  /// (docs/GRASPING.md).
+  bool refine_chords = true;
   double max_approach_up = 0.0;  ///< approaches with a world z component above this are skipped
 
   // Checks.
@@ -51,7 +54,7 @@ struct AntipodalOptions {
   double weight_support = 0.3;
   double weight_width = 0.15;
   double weight_observed = 0.15;
-  double width_ramp = 0.015;  ///< q_w falls linearly to 0 over this much below the width limit (m)
+  double width_ramp = 0.01;  ///< q_w falls linearly to 0 over this much below the width limit (m)
 
   double nms_radius_voxels =
       2.0;  ///< grasps whose positions are this close to a better one are dropped
@@ -113,8 +116,9 @@ class AntipodalDetector : public GraspDetector {
 
   /// Runs every stage of the detector on one candidate: T_world_grasp gives the approach (z), the
   /// closing direction (y) and a point of the closing line (the origin), which must lie inside
-  /// material; the result is re-centred between the contacts found along that line. Used by tests
-  /// and diagnostics.
+  /// material; the result is re-centred between the contacts found along that line and, when it
+  /// passes, moved onto the widest chord under the pads as detect() does (docs/GRASPING.md, step
+  /// 7). Used by tests and diagnostics.
   GraspEvaluation evaluate(const perception::TsdfVolume& tsdf, const Pose& T_world_grasp) const;
 
   /// Statistics of the last detect() call.

@@ -26,13 +26,16 @@ struct InformationGainOptions {
   static InformationGainOptions from_config(const Config& config);
 };
 
-/// R(xi) of one view: the voxels its rays reach before the stop rule ends them, each once, in the
-/// order first reached. This is the sensor-model half of the split of mav_active_3d_planning: any
-/// number of gains can be scored from one cast.
+/// The informative part of R(xi) for one view: the voxels its rays reach before the stop rule ends
+/// them that can carry gain (observed rear-side voxels, plus unobserved voxels when
+/// count_unobserved), each once, in the order first reached. Free-space voxels of R(xi) never
+/// count, so they are not recorded. This is the sensor-model half of the split of
+/// mav_active_3d_planning: any number of gains (whole workspace, any box, any alpha) can be scored
+/// from one cast.
 struct VisibleSet {
   std::vector<std::uint32_t> voxels;  ///< linear indices (GridSpec::linear)
   std::int64_t voxel_steps = 0;       ///< voxels traversed by all rays (with repeats)
-  int rays = 0;                       ///< rays cast (rays missing the grid included)
+  int rays = 0;  ///< rays traced: those inside the image rectangle bounding W's projection
 };
 
 /// Gains of one view (eq. 2-4).
@@ -90,8 +93,8 @@ class InformationGain {
                             const VoxelBox& box, double alpha);
 
  private:
-  // Per-voxel state: kUnobserved, kPositive (tsdf >= 0), kNegative (tsdf < 0).
-  enum : std::uint8_t { kUnobserved = 0, kPositive = 1, kNegative = 2 };
+  // Per-voxel state, one bit each: observed with tsdf >= 0, observed with tsdf < 0, unobserved.
+  enum : std::uint8_t { kPositive = 1, kNegative = 2, kUnobserved = 4 };
 
   GridSpec grid_;
   PinholeIntrinsics K_;
@@ -99,6 +102,7 @@ class InformationGain {
   VoxelRayCaster caster_;
   std::vector<std::uint8_t> state_;
   std::vector<std::uint64_t> seen_;  // bitset over voxels, cleared per view
+  std::size_t reserve_ = 4096;       // capacity hint for the next visible set
   bool has_map_ = false;
 };
 

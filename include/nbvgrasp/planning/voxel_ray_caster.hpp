@@ -28,8 +28,9 @@ class VoxelRayCaster {
   VoxelRayCaster(const GridSpec& grid, const PinholeIntrinsics& K, int stride_px,
                  double working_distance);
 
-  /// About one ray per voxel at the working distance: max(1, floor(voxel_size * fx / distance)),
-  /// the largest stride whose ray spacing at that distance does not exceed a voxel.
+  /// About one ray per voxel at the working distance: max(1, ceil(voxel_size * fx / distance)), the
+  /// smallest stride whose ray spacing at that distance is at least a voxel (7 px = 8.2 mm for the
+  /// defaults: 7.5 mm voxels, fx = 384.2, R_s = 0.45 m).
   static int auto_stride(const GridSpec& grid, const PinholeIntrinsics& K, double distance);
 
   const GridSpec& grid() const { return grid_; }
@@ -60,71 +61,117 @@ template <class Visit>
 std::int64_t VoxelRayCaster::traverse(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                                       Visit&& visit) const {
   const int n = grid_.resolution();
-  const double h = grid_.voxel_size();
   // Work in voxel units: the grid is [0, n]^3.
-  const Eigen::Vector3d o = (origin - grid_.origin()) / h;
+  const Eigen::Vector3d o = (origin - grid_.origin()) / grid_.voxel_size();
   const Eigen::Vector3d& d = dir;
   constexpr double kInf = std::numeric_limits<double>::infinity();
   double t0 = 0.0, t1 = kInf;
+  double inv[3];  // 1 / d per axis: one division each, reused for the slabs and the steps
   for (int a = 0; a < 3; ++a) {
     if (d[a] == 0.0) {
       if (o[a] < 0.0 || o[a] >= n) return 0;  // parallel to the slab and outside (upper face open)
+      inv[a] = kInf;
       continue;
     }
-    double ta = (0.0 - o[a]) / d[a], tb = (n - o[a]) / d[a];
+    inv[a] = 1.0 / d[a];
+    double ta = -o[a] * inv[a], tb = (n - o[a]) * inv[a];
     if (ta > tb) std::swap(ta, tb);
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
   }
   if (!(t0 < t1)) return 0;
-  const Eigen::Vector3d p = o + t0 * d;
-  int idx[3], step[3];
+  int idx[3], step[3], remaining[3];
   double t_max[3], t_delta[3];
   for (int a = 0; a < 3; ++a) {
-    int i = static_cast<int>(std::floor(p[a]));
+    const double p = o[a] + t0 * d[a];
+    int i = static_cast<int>(std::floor(p));
     // Entry on the upper face (moving down) or rounding at a face: clamp into the grid.
     i = std::min(std::max(i, 0), n - 1);
     // A ray moving down that enters exactly on a voxel's lower face belongs to the voxel below.
-    if (d[a] < 0.0 && p[a] == static_cast<double>(i) && t0 > 0.0 && i > 0) --i;
+    if (d[a] < 0.0 && p == static_cast<double>(i) && t0 > 0.0 && i > 0) --i;
     idx[a] = i;
     if (d[a] > 0.0) {
       step[a] = 1;
-      t_delta[a] = 1.0 / d[a];
-      t_max[a] = (i + 1 - o[a]) / d[a];
+      t_delta[a] = inv[a];
+      t_max[a] = (i + 1 - o[a]) * inv[a];
+      remaining[a] = n - 1 - i;
     } else if (d[a] < 0.0) {
       step[a] = -1;
-      t_delta[a] = -1.0 / d[a];
-      t_max[a] = (i - o[a]) / d[a];
+      t_delta[a] = -inv[a];
+      t_max[a] = (i - o[a]) * inv[a];
+      remaining[a] = i;
     } else {
       step[a] = 0;
       t_delta[a] = kInf;
       t_max[a] = kInf;
+      remaining[a] = 3 * n;  // never leaves through this axis
     }
   }
-  const std::size_t sx = static_cast<std::size_t>(n) * n, sy = static_cast<std::size_t>(n);
-  std::size_t lin = idx[0] * sx + idx[1] * sy + idx[2];
-  const std::ptrdiff_t dl[3] = {
-      static_cast<std::ptrdiff_t>(step[0]) * static_cast<std::ptrdiff_t>(sx),
-      static_cast<std::ptrdiff_t>(step[1]) * static_cast<std::ptrdiff_t>(sy),
-      static_cast<std::ptrdiff_t>(step[2])};
-  std::int64_t visited = 0;
+  const std::ptrdiff_t sx = static_cast<std::ptrdiff_t>(n) * n, sy = n;
+  std::size_t lin = static_cast<std::size_t>(idx[0] * sx + idx[1] * sy + idx[2]);
+  // Named scalars rather than arrays indexed by a run-time axis, so the loop state stays in
+  // registers.
+  int ix = idx[0], iy = idx[1], iz = idx[2];
+  int rx = remaining[0], ry = remaining[1], rz = remaining[2];
+  double tx = t_max[0], ty = t_max[1], tz = t_max[2];
+  const double dtx = t_delta[0], dty = t_delta[1], dtz = t_delta[2];
+  const int sgx = step[0], sgy = step[1], sgz = step[2];
+  const std::ptrdiff_t dlx = sgx * sx, dly = sgy * sy, dlz = sgz;
   // Relative tolerance for ties between axes (edge and corner crossings).
   const double eps = 1e-9 * std::max(1.0, t1);
+  std::int64_t visited = 0;
+  // Leaving the grid is counted in whole voxels (rx, ry, rz), so no floating-point exit test is
+  // needed. The common case steps one axis; ties (a boundary edge or corner within eps) take the
+  // slow path, which steps every tied axis at once so the ray does not visit the neighbours it only
+  // touches.
   while (true) {
     ++visited;
-    if (!visit(VoxelIndex(idx[0], idx[1], idx[2]), lin)) return visited;
-    const double tm = std::min(t_max[0], std::min(t_max[1], t_max[2]));
-    if (tm >= t1) return visited;
-    bool out = false;
-    for (int a = 0; a < 3; ++a) {
-      if (t_max[a] <= tm + eps) {
-        idx[a] += step[a];
-        lin += dl[a];
-        t_max[a] += t_delta[a];
-        out = out || idx[a] < 0 || idx[a] >= n;
+    if (!visit(VoxelIndex(ix, iy, iz), lin)) return visited;
+    if (tx < ty && tx < tz) {
+      if (!(ty <= tx + eps || tz <= tx + eps)) {
+        if (rx-- == 0) return visited;
+        ix += sgx;
+        lin += dlx;
+        tx += dtx;
+        continue;
       }
+    } else if (ty < tz && ty <= tx) {
+      if (!(tx <= ty + eps || tz <= ty + eps)) {
+        if (ry-- == 0) return visited;
+        iy += sgy;
+        lin += dly;
+        ty += dty;
+        continue;
+      }
+    } else if (!(tx <= tz + eps || ty <= tz + eps)) {
+      if (rz-- == 0) return visited;
+      iz += sgz;
+      lin += dlz;
+      tz += dtz;
+      continue;
     }
-    if (out) return visited;
+    // Tie: step every axis within eps of the first boundary.
+    const double lim = std::min(tx, std::min(ty, tz)) + eps;
+    const bool bx = tx <= lim, by = ty <= lim, bz = tz <= lim;
+    if ((bx && rx == 0) || (by && ry == 0) || (bz && rz == 0)) return visited;
+    if (bx) {
+      --rx;
+      ix += sgx;
+      lin += dlx;
+      tx += dtx;
+    }
+    if (by) {
+      --ry;
+      iy += sgy;
+      lin += dly;
+      ty += dty;
+    }
+    if (bz) {
+      --rz;
+      iz += sgz;
+      lin += dlz;
+      tz += dtz;
+    }
   }
 }
 

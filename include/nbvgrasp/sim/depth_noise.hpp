@@ -20,7 +20,7 @@ struct DepthNoiseParams {
   double dex_gamma_shape = 1000.0;  ///< k of the per-image multiplicative Gamma(k, theta) factor
   double dex_gamma_scale = 0.001;   ///< theta
   double dex_sigma = 0.005;         ///< std (m) of the additive field
-  int dex_downsample = 4;           ///< the field is drawn at (h / 4) x (w / 4) and upsampled bilinearly
+  int dex_downsample = 4;  ///< the field is drawn at (h / 4) x (w / 4) and upsampled bilinearly
   double stereo_disparity_sigma = 0.08;  ///< px
   double stereo_baseline = 0.05;         ///< m
   double stereo_quantisation = 0.001;    ///< m
@@ -34,8 +34,9 @@ struct DepthNoiseParams {
 ///            pixel mapping: src = (dst + 0.5) / 4 - 0.5, clamped at the border).
 ///  - stereo: d' = q(d + N(0, sigma_z)), sigma_z = d^2 * 0.08 px / (fx * 0.05 m), q rounds to 1 mm;
 ///            pixels whose true depth is below 0.2 m become 0.
-/// Throws InputError for an unknown model (listing the models) or an image/intrinsics size mismatch.
-void apply_depth_noise(DepthImage& depth, const std::string& model, const PinholeIntrinsics& K, Rng& rng,
-                       const DepthNoiseParams& params = {});
+/// Throws InputError for an unknown model (listing the models) or an image/intrinsics size
+/// mismatch.
+void apply_depth_noise(DepthImage& depth, const std::string& model, const PinholeIntrinsics& K,
+                       Rng& rng, const DepthNoiseParams& params = {});
 
 }  // namespace nbvgrasp::sim

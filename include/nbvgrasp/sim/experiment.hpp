@@ -55,6 +55,9 @@ struct ExperimentSpec {
   std::vector<std::uint64_t> trial_seeds;
   std::vector<Sweep> sweeps;
   SweepMode sweep_mode = SweepMode::kProduct;
+  /// `metrics: true`: every trial evaluates its map after each view against mesh ground truth
+  /// (TrialOptions::metrics), which `report` turns into coverage curves.
+  bool metrics = false;
 };
 
 /// Parses a spec file. Relative paths in it (base_config, scene files) are resolved against the spec
@@ -88,7 +91,10 @@ struct TrialSpec {
 
 struct ExpandedExperiment {
   std::vector<SceneRef> scenes;
-  std::vector<Scene> loaded_scenes;  ///< file scenes, loaded and validated (empty entries if generated)
+  /// File scenes, loaded and validated. Generated scenes are empty placeholders here: run_experiment
+  /// generates each once on first use (SceneGenerator, ODE settling, seeded) and keeps it as
+  /// <out>/scenes/<id>.json, which later runs and the other policies' trials load instead.
+  std::vector<Scene> loaded_scenes;
   std::vector<TrialSpec> trials;     ///< deterministic order: policy, sweep combination, scene, seed
 };
 

@@ -153,6 +153,18 @@ class PhysicsBackend {
   /// Measured opening between the finger pads (m).
   virtual double gripper_width() const = 0;
 
+  // ---- disturbances and fault injection ----
+  /// Adds an external force (N, world, through the object's centre of mass) and torque (N m, world)
+  /// on object `object_index` for the duration of the next step() call only (calls before it add
+  /// up). For disturbance tests and fault injection: an absurd force makes that step a blow-up,
+  /// reported as PhysicsError. Non-finite values or a bad index throw InputError.
+  virtual void apply_object_wrench(int object_index, const Eigen::Vector3d& force,
+                                   const Eigen::Vector3d& torque) = 0;
+  /// Fault injection: overwrites the object's linear and angular velocity with NaN, as a diverged
+  /// solver would leave them. The backend must detect it: the next step() throws PhysicsError and
+  /// the backend stays unhealthy.
+  virtual void inject_nan_velocity(int object_index) = 0;
+
   // ---- contacts ----
   /// Contact points of the last internal step (empty before the first step).
   virtual const std::vector<Contact>& contacts() const = 0;

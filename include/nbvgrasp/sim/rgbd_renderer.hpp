@@ -28,10 +28,10 @@ inline int object_index_of_label(std::uint16_t label) {
 
 /// One rendered camera frame.
 struct RgbdFrame {
-  DepthImage depth;        ///< z along the optical axis (m); 0 = no return (nothing or outside near/far)
+  DepthImage depth;  ///< z along the optical axis (m); 0 = no return (nothing or outside near/far)
   InstanceImage instance;  ///< see kBackgroundLabel / kTableLabel / object_label
-  /// Catalog colour x (0.35 + 0.65 |cos|), cos between the face normal and the view direction to the face
-  /// centroid (flat shading, headlight); empty when not requested.
+  /// Catalog colour x (0.35 + 0.65 |cos|), cos between the face normal and the view direction to
+  /// the face centroid (flat shading, headlight); empty when not requested.
   RgbImage rgb;
   PinholeIntrinsics intrinsics;
   Pose T_world_camera = Pose::Identity();
@@ -52,23 +52,25 @@ struct RendererOptions {
 /// CPU z-buffer rasterizer of a scene's catalog render meshes plus the table.
 ///
 /// Pixel (u, v) samples the ray through the integer pixel coordinates (u, v) (PinholeIntrinsics
-/// convention); a pixel is covered by a triangle when that ray hits it (top-left rule on shared edges), and
-/// its depth is the exact depth of the triangle's plane along that ray. Object meshes are closed and
-/// outward-oriented, so back faces are culled; the table is two-sided. Geometry is clipped at the near
-/// plane; depths outside [near, far] are no return.
+/// convention); a pixel is covered by a triangle when that ray hits it (top-left rule on shared
+/// edges), and its depth is the exact depth of the triangle's plane along that ray. Object meshes
+/// are closed and outward-oriented, so back faces are culled; the table is two-sided. Geometry is
+/// clipped at the near plane; depths outside [near, far] are no return.
 ///
-/// Thread safety: concurrent const render() calls are safe; set_object_pose() must not run concurrently
-/// with render().
+/// Thread safety: concurrent const render() calls are safe; set_object_pose() must not run
+/// concurrently with render().
 class RgbdRenderer {
  public:
-  /// Loads (through the catalog cache) the render mesh of every scene object. Throws InputError for an
-  /// unknown id or an invalid pose.
-  RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog, const RendererOptions& options = {});
+  /// Loads (through the catalog cache) the render mesh of every scene object. Throws InputError for
+  /// an unknown id or an invalid pose.
+  RgbdRenderer(const Scene& scene, const ObjectCatalog& catalog,
+               const RendererOptions& options = {});
 
   /// Scene objects (the table is not counted).
   int num_objects() const;
   const Pose& object_pose(int i) const;
-  /// Moves object i (physics moves objects during trials). Throws InputError on a bad index or pose.
+  /// Moves object i (physics moves objects during trials). Throws InputError on a bad index or
+  /// pose.
   void set_object_pose(int i, const Pose& T_world_object);
   /// Total triangles drawn per frame (objects + table).
   std::size_t num_triangles() const;
@@ -77,16 +79,17 @@ class RgbdRenderer {
   /// Throws InputError on invalid intrinsics or near/far (need 0 < near < far, near >= 1e-4 m).
   RgbdFrame render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far,
                    RenderChannels channels = RenderChannels::kAll) const;
-  /// Same, into `frame`, reusing its image storage (no allocation when the size is unchanged: use this in
-  /// loops; a fresh 640 x 480 frame costs about as much in page faults as the rasterization).
-  void render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far, RgbdFrame& frame,
-              RenderChannels channels = RenderChannels::kAll) const;
+  /// Same, into `frame`, reusing its image storage (no allocation when the size is unchanged: use
+  /// this in loops; a fresh 640 x 480 frame costs about as much in page faults as the
+  /// rasterization).
+  void render(const Pose& T_world_camera, const PinholeIntrinsics& K, double near, double far,
+              RgbdFrame& frame, RenderChannels channels = RenderChannels::kAll) const;
 
  private:
   struct ObjectMesh {
     std::vector<Eigen::Vector3f> vertices;  ///< object frame
     std::vector<std::array<int, 3>> faces;
-    Eigen::Vector3f color;                  ///< sRGB in [0, 1]
+    Eigen::Vector3f color;                                   ///< sRGB in [0, 1]
     Eigen::Vector3d bound_center = Eigen::Vector3d::Zero();  ///< bounding sphere, object frame
     double bound_radius = 0.0;
     Pose T_world_object = Pose::Identity();

@@ -18,6 +18,10 @@ class PandaModel;
 }
 }  // namespace nbvgrasp
 
+namespace nbvgrasp::eval {
+class MeshQueryCache;
+}  // namespace nbvgrasp::eval
+
 namespace nbvgrasp::sim {
 
 /// How a closed-loop trial ended. Success and the grasp-failure types come from the executed grasp
@@ -38,14 +42,20 @@ struct ViewRecord {
   std::size_t semantic_voxels = 0;    ///< |S_t| of the target class after this view
   VoxelBox b_t;                       ///< B_t of the target class after this view
   int grasp_candidates = 0;           ///< detector output on arrival
-  int valid_grasps = 0;               ///< after the eq. 6 filter
+  int valid_grasps = 0;               ///< after the eq. 6 filter and the reachability check
+  int unreachable_grasps = 0;         ///< eq. 6-valid grasps dropped because the arm cannot reach them
   double best_quality = 0.0;          ///< best valid grasp quality (0 if none)
   int stability_support = 0;          ///< supporting views of the stability candidate
-  std::vector<double> gains;          ///< combined gain per candidate of the decision made here
+  std::vector<double> gains;          ///< combined gain per candidate of the decision made here (NaN: visited)
   int chosen = -1;                    ///< position in the candidate list chosen here (-1 = none)
+  std::string metrics_json;           ///< TrialOptions::metrics: ReconstructionMetrics::to_json() after this view
   std::string decision;               ///< "move", "grasp", "abort" with the reason
   // Wall-clock compute of this view's stages (ms); not part of the deterministic record.
-  double integrate_ms = 0.0;          ///< render + detect + TSDF + semantic, all frames of the view
+  double render_ms = 0.0;             ///< simulated sensor: render + depth noise (not planner compute)
+  double integrate_ms = 0.0;          ///< detect + TSDF + semantic, all frames of the view
+  double detect_ms = 0.0;             ///< of which the 2D detector
+  double tsdf_ms = 0.0;               ///< of which the TSDF update
+  double semantic_ms = 0.0;           ///< of which the semantic grid update
   double grasp_ms = 0.0;              ///< grasp detection + filter
   double policy_ms = 0.0;             ///< information gain over all candidates
 };
@@ -82,6 +92,12 @@ struct TrialOptions {
   std::string record_dir;                 ///< non-empty: write per-view images and PLY files there
   double control_period = 0.01;           ///< s between Cartesian controller updates
   double settle_time = 0.3;               ///< s of physics before the first frame (arm held)
+  /// Evaluate the map after every view against CGAL ground truth of the settled scene (render meshes;
+  /// docs/EVALUATION.md): coverage, TSDF error, semantic precision/recall, B_t vs the true box. Costs
+  /// one ground-truth computation per trial (~0.1-0.3 s) plus ~1 ms per view.
+  bool metrics = false;
+  /// Shared search trees for `metrics` across trials of one catalog (optional; thread safe).
+  eval::MeshQueryCache* mesh_cache = nullptr;
 };
 
 /// The closed loop of the paper's Fig. 2 (DESIGN section 6): start at the initial view; per view

@@ -1,0 +1,4 @@
+tsdf:
+  resolution: .nan
+camera:
+  fx: .inf

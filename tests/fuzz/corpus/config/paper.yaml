@@ -1,0 +1,77 @@
+# nbvgrasp configuration: the parameters of Kweon & Jeon, "Semantic-Aware Active Perception for
+# Next-Best-View Grasp Planning", Table 1, plus the defaults of DESIGN.md. Every key is listed;
+# `nbvgrasp ... --set section.key=value` overrides one.
+
+workspace:
+  origin: [0.35, -0.15, -0.05]  # minimum corner of W (m); table top at z = 0
+  size: 0.3                     # Table 1: TSDF size (0.3 m)^3
+
+tsdf:
+  resolution: 40                # Table 1: voxel count per side
+  truncation_voxels: 4.0        # 3 cm at 7.5 mm voxels
+  max_depth: 2.0                # depth beyond this is ignored (m)
+
+camera:                         # RealSense D435 depth stream, 640 x 480
+  width: 640
+  height: 480
+  fx: 384.2
+  fy: 384.2
+  cx: 319.5
+  cy: 236.4
+  near: 0.1
+  far: 2.0
+  depth_noise: none             # none (paper) | dex (VGN) | stereo
+
+detector:
+  name: oracle                  # oracle (paper's simulation) | noisy | files
+  confidence_threshold: 0.3     # Table 1: tau_p
+  min_visible_pixels: 150       # noisy: fewer visible target pixels -> missed
+  full_confidence_pixels: 3000.0
+  confidence_noise: 0.05
+  false_positive_rate: 0.1
+  false_positive_confidence: 0.25
+  false_positive_spread: 0.08
+
+planner:
+  policy: semantic              # initial | top | random | geometric-bbox | semantic
+  hemisphere_radius: 0.45       # Table 1: R_s (m)
+  num_candidates: 64
+  min_elevation_deg: 20.0
+  initial_azimuth_deg: 180.0
+  initial_elevation_deg: 40.0
+  alpha: 0.5                    # Table 1: semantic IG weight
+  max_views: 15                 # Table 1
+  count_unobserved: false
+  ray_stride_px: 0              # 0 = about one ray per voxel at R_s
+
+grasp:
+  detector: antipodal
+  quality_threshold: 0.7        # Table 1: tau_q
+  stability_window: 5           # Table 1: T
+  stability_radius_voxels: 2.0
+  stability_consecutive: true
+  friction_coefficient: 0.5
+
+motion:
+  linear_velocity: 0.05         # Table 1: 5 cm/s
+  angular_velocity: 0.5
+  frame_rate: 4.0               # frames integrated per second while moving
+
+execution:
+  pregrasp_distance: 0.05
+  approach_velocity: 0.05
+  grasp_force: 10.0
+  gripper_speed: 0.05
+  lift_height: 0.1
+  hold_time: 1.0
+  success_height: 0.05
+
+physics:
+  backend: ode                  # ode | simbody
+  time_step: 0.002              # s (docs/PHYSICS.md)
+  friction: 1.0
+  table_friction: 0.8
+  rolling_friction: 0.001
+  contact_erp: 0.2
+  contact_cfm: 0.0001
+  settle_time: 2.0

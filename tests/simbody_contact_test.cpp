@@ -1,0 +1,172 @@
+// Simbody-specific checks. Simbody silently ignores unsupported shape pairs (brick-mesh,
+// brick-brick, cylinder-anything produce no contact and no error), so every pair the backend relies
+// on is proven to generate force here: object-table (mesh-half-space), object-object (mesh-mesh)
+// and finger pad-object (mesh-mesh), plus the mesh helpers the contact model is built from.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "nbvgrasp/backends/simbody_backend.hpp"
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/sim/scene.hpp"
+#include "physics_test_util.hpp"
+
+namespace nbvgrasp {
+namespace {
+
+double max_edge(const TriangleMesh& m) {
+  double e = 0.0;
+  for (const auto& f : m.faces)
+    for (int k = 0; k < 3; ++k)
+      e = std::max(e, (m.vertices[f[k]] - m.vertices[f[(k + 1) % 3]]).norm());
+  return e;
+}
+
+TEST(SimbodyMesh, RefinementKeepsAClosedManifoldAndItsVolume) {
+  const TriangleMesh box = backends::box_mesh(Eigen::Vector3d(0.05, 0.03, 0.02));
+  const TriangleMesh fine = backends::refine_mesh(box, 0.004, 100000);
+  EXPECT_TRUE(analyze_topology(fine).valid()) << analyze_topology(fine).describe();
+  EXPECT_NEAR(fine.signed_volume(), 0.05 * 0.03 * 0.02, 1e-12);
+  EXPECT_NEAR(fine.surface_area(), box.surface_area(), 1e-12);
+  EXPECT_LE(max_edge(fine), 0.004);
+  EXPECT_GT(fine.faces.size(), 10 * box.faces.size());
+}
+
+TEST(SimbodyMesh, RefinementStopsAtTheFaceBudget) {
+  const TriangleMesh box = backends::box_mesh(Eigen::Vector3d::Constant(0.1));
+  const TriangleMesh fine = backends::refine_mesh(box, 1e-4, 500);
+  EXPECT_LE(fine.faces.size(), 500u);
+  EXPECT_GT(fine.faces.size(), 12u);
+  EXPECT_TRUE(analyze_topology(fine).valid());
+}
+
+TEST(SimbodyMesh, CapsuleIsClosedWithNearlyTheAnalyticVolume) {
+  for (double len : {0.0, 0.1}) {
+    const TriangleMesh c = backends::capsule_mesh(0.05, len, 24, 8);
+    EXPECT_TRUE(analyze_topology(c).valid()) << analyze_topology(c).describe();
+    const double v = M_PI * 0.05 * 0.05 * len + 4.0 / 3.0 * M_PI * std::pow(0.05, 3);
+    EXPECT_NEAR(c.signed_volume(), v, 0.05 * v) << "length " << len;
+  }
+}
+
+class SimbodyContactTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    catalog_ = new ObjectCatalog(test::physics_catalog());
+    model_ = new robot::PandaModel(robot::PandaModel::load_default());
+  }
+  static void TearDownTestSuite() {
+    delete catalog_;
+    delete model_;
+  }
+  std::unique_ptr<sim::PhysicsBackend> make(const sim::Scene& scene, bool robot = false,
+                                            double gripper_width = 0.08) {
+    scene_ = scene;
+    sim::BackendSetup setup;
+    setup.scene = &scene_;
+    setup.catalog = catalog_;
+    setup.robot = robot ? model_ : nullptr;
+    setup.initial_joints = model_->ready();
+    setup.initial_gripper_width = gripper_width;
+    return backends::make_simbody_backend(setup);
+  }
+  static ObjectCatalog* catalog_;
+  static robot::PandaModel* model_;
+  sim::Scene scene_;
+};
+
+ObjectCatalog* SimbodyContactTest::catalog_ = nullptr;
+robot::PandaModel* SimbodyContactTest::model_ = nullptr;
+
+TEST_F(SimbodyContactTest, ObjectOnTheTableGeneratesItsWeight) {
+  auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251})));
+  b->step(0.3);
+  const double f = sim::contact_force(b->contacts(), b->table_body(), b->object_body(0));
+  EXPECT_NEAR(f, 0.3 * 9.81, 0.03 * 0.3 * 9.81);
+  ASSERT_FALSE(b->contacts().empty());
+  for (const auto& c : b->contacts()) {
+    EXPECT_GT(c.normal.z(), 0.99);
+    EXPECT_GT(c.depth, 0.0);
+    EXPECT_LT(c.depth, 5e-4);
+  }
+}
+
+TEST_F(SimbodyContactTest, YcbMeshOnTheTableGeneratesItsWeight) {
+  const std::string id = "005_tomato_soup_can";
+  const ObjectInfo& info = catalog_->get(id);
+  auto b =
+      make(test::one_object_scene(id, test::make_pose({0.5, 0.0, 0.0005 - info.bbox_min.z()})));
+  b->step(0.5);
+  const double f = sim::contact_force(b->contacts(), b->table_body(), b->object_body(0));
+  EXPECT_NEAR(f, info.mass * 9.81, 0.05 * info.mass * 9.81);
+}
+
+TEST_F(SimbodyContactTest, ObjectOnAnObjectGeneratesItsWeight) {
+  sim::Scene s = test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251}));
+  s.objects.push_back({"box5_light", test::make_pose({0.5, 0.0, 0.0752}, 0.3)});
+  auto b = make(s);
+  b->step(0.5);
+  const auto& c = b->contacts();
+  const double top = sim::contact_force(c, b->object_body(0), b->object_body(1));
+  const double bottom = sim::contact_force(c, b->table_body(), b->object_body(0));
+  EXPECT_NEAR(top, 0.1 * 9.81, 0.05 * 0.1 * 9.81);
+  EXPECT_NEAR(bottom, 0.4 * 9.81, 0.05 * 0.4 * 9.81);
+  EXPECT_NEAR(b->object_pose(1).translation().z(), 0.075, 0.001)
+      << "the top box sinks into the bottom one";
+  // The normal pushes the upper (higher handle) box up.
+  for (const auto& k : c)
+    if (k.a == b->object_body(0) && k.b == b->object_body(1)) {
+      EXPECT_GT(k.normal.z(), 0.95);
+    }
+}
+
+TEST_F(SimbodyContactTest, FingerPadsSqueezeAndHoldAnObject) {
+  // A light 5 cm cube between the pads of the ready pose, the gripper open by 2 mm more than the
+  // cube.
+  const Pose tcp = model_->forward(model_->ready(), robot::Frame::kTcp);
+  Pose T = tcp;
+  const Eigen::Vector3d start = T.translation();
+  auto b = make(test::one_object_scene("box5_light", T), true, 0.052);
+  const sim::BodyHandle obj = b->object_body(0);
+  b->command_gripper({0.0, 0.05, 20.0});
+  b->step(0.3);
+  for (int f = 0; f < 2; ++f) {
+    const double force = sim::contact_force(b->contacts(), b->finger_body(f), obj);
+    EXPECT_NEAR(force, 20.0, 3.0) << "finger " << f;
+  }
+  EXPECT_NEAR(b->gripper_width(), 0.05, 0.002);
+  b->step(1.0);
+  // Held: it neither fell nor slid more than 2 mm in the second.
+  const Eigen::Vector3d p = b->object_pose(0).translation();
+  EXPECT_LT((p - start).norm(), 0.005);
+  const double z1 = p.z();
+  b->step(1.0);
+  EXPECT_NEAR(b->object_pose(0).translation().z(), z1, 0.002);
+  EXPECT_TRUE(sim::in_contact(b->contacts(), b->finger_body(0), obj));
+  EXPECT_TRUE(sim::in_contact(b->contacts(), b->finger_body(1), obj));
+}
+
+TEST_F(SimbodyContactTest, WithoutTheGripTheObjectFalls) {
+  // The same cube with the gripper left open drops to the table: the grip above is the pads' doing.
+  const Pose tcp = model_->forward(model_->ready(), robot::Frame::kTcp);
+  auto b = make(test::one_object_scene("box5_light", tcp), true, 0.08);
+  b->step(0.3);
+  EXPECT_LT(b->object_pose(0).translation().z(), tcp.translation().z() - 0.1);
+}
+
+TEST_F(SimbodyContactTest, TableFrictionBelowTwiceTheObjectFrictionIsRequired) {
+  scene_ = test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251}));
+  sim::BackendSetup setup;
+  setup.scene = &scene_;
+  setup.catalog = catalog_;
+  setup.physics.friction = 0.3;
+  setup.physics.table_friction = 0.8;
+  EXPECT_THROW(backends::make_simbody_backend(setup), ConfigError);
+}
+
+}  // namespace
+}  // namespace nbvgrasp

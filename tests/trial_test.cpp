@@ -1,0 +1,181 @@
+// The closed loop of the paper's Fig. 2 end to end (sim::run_trial), on both engines.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "nbvgrasp/backends/register_backends.hpp"
+#include "nbvgrasp/core/config.hpp"
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/object_catalog.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/scene.hpp"
+#include "nbvgrasp/sim/trial.hpp"
+
+namespace nbvgrasp::sim {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+const std::string kData = NBVGRASP_TEST_DATA_DIR;
+
+const ObjectCatalog& catalog() {
+  static const ObjectCatalog c = ObjectCatalog::load(kData + "/objects/catalog.json");
+  return c;
+}
+
+const robot::PandaModel& panda() {
+  static const robot::PandaModel m(robot::load_robot_description(kData + "/robots/panda.yaml"));
+  return m;
+}
+
+Scene scene(const std::string& name) { return load_scene(kData + "/scenes/" + name + ".json", catalog()); }
+
+Config config(const std::string& backend, const std::string& policy) {
+  backends::register_builtin_backends();
+  Config c;
+  c.physics.backend = backend;
+  c.planner.policy = policy;
+  return c;
+}
+
+json record_of(const TrialResult& r) { return json::parse(trial_result_to_json(r)); }
+
+bool typed_outcome(const std::string& outcome) {
+  return outcome == "success" || outcome == "abort" || outcome == "grasp-failure" || outcome == "physics-error";
+}
+
+// ---- both engines: the single-view baseline on the open scene (settle, observe, grasp, lift) ----
+
+class TrialOnEngine : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TrialOnEngine, InitialViewTrialEndsWithATypedOutcomeAndAValidRecord) {
+  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), config(GetParam(), "initial"), {});
+  const json j = record_of(r);
+  EXPECT_TRUE(typed_outcome(j.at("outcome").get<std::string>())) << j.dump();
+  EXPECT_EQ(j.at("backend"), GetParam());
+  EXPECT_EQ(j.at("views"), 1);
+  EXPECT_EQ(j.at("view_records").size(), 1u);
+  EXPECT_GE(j.at("occlusion").get<double>(), 0.0);
+  EXPECT_LE(j.at("occlusion").get<double>(), 1.0);
+  EXPECT_FALSE(j.at("outcome_type").get<std::string>().empty());
+  // A grasp was executed (the soup can is in full view) and physics decided its outcome.
+  ASSERT_TRUE(r.grasp_executed) << j.dump();
+  ASSERT_TRUE(r.grasp_outcome.has_value());
+  EXPECT_GT(r.grasp_quality, Config().grasp.quality_threshold);
+  EXPECT_GT(r.grasp_outcome->evidence.sim_time, 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Engines, TrialOnEngine, ::testing::Values("ode", "simbody"),
+                         [](const auto& info) { return info.param; });
+
+// ---- the active loop (ODE) ----
+
+TEST(Trial, SemanticTrialOnTheOccludedSceneMovesAndRecordsEveryView) {
+  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), config("ode", "semantic"), {});
+  const json j = record_of(r);
+  EXPECT_TRUE(typed_outcome(j.at("outcome").get<std::string>())) << j.dump();
+  const int views = j.at("views").get<int>();
+  ASSERT_GE(views, 2) << "the target is hidden from the initial view; the planner must move";
+  EXPECT_LE(views, Config().planner.max_views);
+  ASSERT_EQ(j.at("view_records").size(), static_cast<std::size_t>(views));
+  EXPECT_GT(j.at("robot_time").get<double>(), 0.0);
+  EXPECT_GT(j.at("occlusion").get<double>(), 0.7) << "the shipped occluded scene";
+  // Every move: gains over all candidates logged, a chosen candidate, frames fused on the way.
+  for (int i = 0; i + 1 < views; ++i) {
+    const json& v = j.at("view_records")[static_cast<std::size_t>(i)];
+    EXPECT_EQ(v.at("decision"), "move");
+    EXPECT_GE(v.at("chosen").get<int>(), 0);
+    EXPECT_FALSE(v.at("gains").empty());
+    EXPECT_GT(j.at("view_records")[static_cast<std::size_t>(i + 1)].at("frames").get<int>(), 1);
+  }
+  ASSERT_EQ(j.at("timing").at("views").size(), static_cast<std::size_t>(views));
+}
+
+TEST(Trial, NoCandidateViewIsVisitedTwice) {
+  // The random policy with few candidates would repeat one within a few draws without the rule.
+  Config c = config("ode", "random");
+  c.planner.num_candidates = 8;
+  c.planner.max_views = 6;
+  c.grasp.stability_window = 15;  // never ready: the trial uses its whole budget
+  TrialOptions o;
+  o.seed = 3;
+  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o);
+  EXPECT_EQ(r.views, 6);
+  std::set<int> seen;
+  for (const ViewRecord& v : r.view_records)
+    if (v.candidate >= 0) {
+      EXPECT_TRUE(seen.insert(v.candidate).second) << "candidate " << v.candidate;
+    }
+}
+
+TEST(Trial, SameInputsGiveTheSameRecordExceptTiming) {
+  Config c = config("ode", "random");
+  c.planner.max_views = 3;
+  TrialOptions o;
+  o.seed = 11;
+  json a = record_of(run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o));
+  json b = record_of(run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o));
+  a.erase("timing");
+  b.erase("timing");
+  EXPECT_EQ(a.dump(), b.dump());
+}
+
+TEST(Trial, ViewBudgetEndsTheTrialAsAbort) {
+  Config c = config("ode", "semantic");
+  c.planner.max_views = 1;
+  c.grasp.stability_window = 5;  // a single view cannot satisfy it
+  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, {});
+  EXPECT_EQ(r.outcome, TrialOutcome::kAbort);
+  EXPECT_EQ(r.views, 1);
+  EXPECT_FALSE(r.grasp_executed);
+}
+
+TEST(Trial, RecordDirectoryGetsImagesStripAndPlyFiles) {
+  const fs::path dir = fs::temp_directory_path() / "nbvgrasp_trial_test_record";
+  fs::remove_all(dir);
+  Config c = config("ode", "random");
+  c.planner.max_views = 2;
+  TrialOptions o;
+  o.record_dir = dir.string();
+  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o);
+  for (const char* f : {"view_01_rgb.png", "view_01_depth.png", "view_01_instance.png", "strip.png",
+                        "map_surface.ply", "semantic_voxels.ply", "views.ply"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  EXPECT_EQ(fs::exists(dir / "grasp.ply"), r.grasp_executed);
+  fs::remove_all(dir);
+}
+
+// ---- failure paths: bad inputs throw before any physics runs ----
+
+TEST(Trial, UnknownPolicyBackendOrDetectorThrowsNamingTheRegisteredOnes) {
+  EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), config("ode", "oracle-nbv"), {}), NotFoundError);
+  EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), config("bullet", "initial"), {}), NotFoundError);
+  Config c = config("ode", "initial");
+  c.grasp.detector = "vgn";
+  EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), c, {}), NotFoundError);
+}
+
+TEST(Trial, InvalidConfigValueThrowsConfigError) {
+  Config c = config("ode", "semantic");
+  c.planner.alpha = 1.5;
+  EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), c, {}), ConfigError);
+  c = config("ode", "semantic");
+  c.motion.linear_velocity = std::nan("");
+  EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), c, {}), ConfigError);
+}
+
+TEST(Trial, SceneWithoutTargetThrowsInputError) {
+  Scene s = scene("simple_three");
+  s.target_index = -1;
+  EXPECT_THROW(run_trial(s, catalog(), panda(), config("ode", "initial"), {}), InputError);
+}
+
+}  // namespace
+}  // namespace nbvgrasp::sim
