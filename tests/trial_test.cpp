@@ -14,6 +14,7 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/sim/trial.hpp"
 
@@ -70,6 +71,15 @@ TEST_P(TrialOnEngine, InitialViewTrialEndsWithATypedOutcomeAndAValidRecord) {
   ASSERT_TRUE(r.grasp_outcome.has_value());
   EXPECT_GT(r.grasp_quality, Config().grasp.quality_threshold);
   EXPECT_GT(r.grasp_outcome->evidence.sim_time, 0.0);
+}
+
+TEST_P(TrialOnEngine, InjectedNanStateEndsTheTrialAsPhysicsError) {
+  TrialOptions o;
+  o.after_settle = [](PhysicsBackend& b) { b.inject_nan_velocity(0); };
+  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), config(GetParam(), "initial"), o);
+  EXPECT_EQ(r.outcome, TrialOutcome::kPhysicsError) << r.message;
+  EXPECT_FALSE(r.message.empty());
+  EXPECT_EQ(record_of(r).at("outcome"), "physics-error");
 }
 
 INSTANTIATE_TEST_SUITE_P(Engines, TrialOnEngine, ::testing::Values("ode", "simbody"),
@@ -150,6 +160,25 @@ TEST(Trial, RecordDirectoryGetsImagesStripAndPlyFiles) {
     EXPECT_TRUE(fs::exists(dir / f)) << f;
   EXPECT_EQ(fs::exists(dir / "grasp.ply"), r.grasp_executed);
   fs::remove_all(dir);
+}
+
+TEST(Trial, PerViewMetricsStayInRangeAndCoverageNeverShrinks) {
+  Config c = config("ode", "random");
+  c.planner.max_views = 3;
+  c.grasp.stability_window = 15;
+  TrialOptions o;
+  o.seed = 5;
+  o.metrics = true;
+  const json j = record_of(run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o));
+  double previous = 0.0;
+  ASSERT_EQ(j.at("view_records").size(), 3u);
+  for (const json& v : j.at("view_records")) {
+    const double coverage = v.at("metrics").at("target_coverage").get<double>();
+    EXPECT_GE(coverage, previous);  // fused observations only add weight
+    EXPECT_LE(coverage, 1.0);
+    previous = coverage;
+  }
+  EXPECT_GT(previous, 0.0);
 }
 
 // ---- failure paths: bad inputs throw before any physics runs ----

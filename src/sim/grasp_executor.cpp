@@ -222,7 +222,8 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
     // symmetric hand, so it is tried as well and the one closer to the current configuration is
     // taken.
     const ArmJoints q_now = b_.joint_positions();
-    std::optional<ArmJoints> best_grasp, best_pre, best_lift;
+    std::optional<ArmJoints> best_grasp, best_pre, best_lift, best_above;
+    Pose T_above = Pose::Identity();
     Pose T_grasp = T_grasp_in;
     double best_cost = 1e300;
     std::string why = "no IK solution for the grasp pose";
@@ -231,7 +232,14 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
       const Pose P = G * Eigen::Translation3d(0, 0, -cfg_.pregrasp_distance);
       Pose L = G;
       L.translation().z() += cfg_.lift_height;
-      const auto qp = ik(P, q_now);
+      Pose A = P;
+      A.translation().z() = std::max(P.translation().z(), opt_.transit_height);
+      const auto qa = ik(A, q_now);
+      if (!qa) {
+        why = "no IK solution above the pregrasp pose (transit height)";
+        continue;
+      }
+      const auto qp = ik(P, *qa);
       if (!qp) {
         why = "no IK solution for the pregrasp pose";
         continue;
@@ -246,9 +254,12 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
         why = "no IK solution for the lift pose";
         continue;
       }
-      const double cost = (*qp - q_now).cwiseAbs().maxCoeff() + (*qg - *qp).cwiseAbs().maxCoeff();
+      const double cost = (*qa - q_now).cwiseAbs().maxCoeff() + (*qp - *qa).cwiseAbs().maxCoeff() +
+                          (*qg - *qp).cwiseAbs().maxCoeff();
       if (cost < best_cost) {
         best_cost = cost;
+        best_above = qa;
+        T_above = A;
         best_pre = qp;
         best_grasp = qg;
         best_lift = ql;
@@ -263,7 +274,19 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
 
     ev_.phase = "transit";
     b_.command_gripper({std::min(max_width, width + opt_.opening_margin), 0.1, 20.0});
-    move_joints(*best_pre, true);
+    // Straight in Cartesian space, so the hand stays high above the clutter (a joint-space move
+    // between a low view pose and the grasp dips the wrist); the joint move only finishes what the
+    // Cartesian controller could not (joint limits on the way).
+    move_linear(T_above, opt_.transit_linear_speed, true);
+    if (translation_distance(tcp(), T_above) > opt_.blocked_tolerance ||
+        rotation_distance(tcp(), T_above) > 0.05)
+      move_joints(*best_above, true);
+    const Pose T_pre = T_grasp * Eigen::Translation3d(0, 0, -cfg_.pregrasp_distance);
+    if (translation_distance(T_above, T_pre) > opt_.position_tolerance) {
+      end_phase();
+      ev_.phase = "descent";
+      move_linear(T_pre, cfg_.approach_velocity * 2.0, true);
+    }
 
     end_phase();
     ev_.phase = "approach";

@@ -149,6 +149,7 @@ class TrialRunner {
     backend_->set_joint_positions(initial.q);
     backend_->command_joint_positions(initial.q);
     if (options_.settle_time > 0) backend_->step(options_.settle_time);
+    if (options_.after_settle) options_.after_settle(*backend_);
 
     if (options_.metrics) compute_ground_truth_of_settled_scene();
     candidates_ = sampler.sample(backend_->joint_positions());
@@ -242,7 +243,7 @@ class TrialRunner {
     truth_ = eval::compute_ground_truth(eval::SceneGeometry(posed, true, 0.0, options_.mesh_cache), grid_, gt);
   }
 
-  // Valid grasps the believed arm can reach (pregrasp and grasp, either of the hand's two symmetric
+  // Valid grasps the believed arm can reach (transit end above the pregrasp, pregrasp and grasp, either of the hand's two symmetric
   // orientations), best first. Without it the best-quality grasp often approaches from beyond the
   // object toward the robot and the trial ends unreachable although reachable grasps were found.
   std::vector<grasp::Grasp> reachable(std::vector<grasp::Grasp> valid, ViewRecord* view) const {
@@ -256,7 +257,10 @@ class TrialRunner {
       for (double flip : {0.0, M_PI}) {
         const Pose G = g.pose * Eigen::AngleAxisd(flip, Eigen::Vector3d::UnitZ());
         const Pose P = G * Eigen::Translation3d(0, 0, -config_.execution.pregrasp_distance);
-        const auto qp = believed_.solve_ik(P, robot::Frame::kTcp, q_now, o);
+        Pose A = P;  // where GraspExecutor's transit ends, above the pregrasp
+        A.translation().z() = std::max(P.translation().z(), GraspExecutorOptions().transit_height);
+        const auto qa = believed_.solve_ik(A, robot::Frame::kTcp, q_now, o);
+        const auto qp = qa ? believed_.solve_ik(P, robot::Frame::kTcp, *qa, o) : std::nullopt;
         if (qp && believed_.solve_ik(G, robot::Frame::kTcp, *qp, o)) {
           out.push_back(g);
           break;

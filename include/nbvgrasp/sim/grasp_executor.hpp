@@ -71,11 +71,17 @@ struct GraspExecutorOptions {
   double blocked_tolerance = 0.004;   ///< m: an approach ending farther from the grasp was blocked
   double settle_timeout = 1.0;        ///< s allowed beyond a segment's nominal duration
   double close_timeout = 2.0;         ///< s allowed for the fingers to stop
+  /// m above the table: the joint-space transit ends at the pregrasp raised to this height (when it
+  /// is lower), and a checked straight descent follows. A joint-space move straight to a low
+  /// pregrasp sweeps the elbow and wrist through the clutter around the target.
+  double transit_height = 0.25;
+  double transit_linear_speed = 0.2;  ///< m/s of the Cartesian transit to above the pregrasp
 };
 
 /// Executes a grasp on any PhysicsBackend with a robot (engine-agnostic): IK to the pregrasp
 /// (pregrasp_distance behind the grasp along its approach, the 180-degree-flipped grasp tried too),
-/// joint-space move there while the gripper opens, straight Cartesian approach, close with
+/// joint-space move to above the pregrasp (transit_height) while the gripper opens, straight descent
+/// to the pregrasp, straight Cartesian approach, close with
 /// execution.grasp_force, Cartesian lift by lift_height, hold for hold_time. Every outcome is
 /// judged from the engine's state and contacts; nothing is attached or scripted.
 class GraspExecutor {

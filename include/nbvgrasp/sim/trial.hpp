@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,6 +24,7 @@ class MeshQueryCache;
 }  // namespace nbvgrasp::eval
 
 namespace nbvgrasp::sim {
+class PhysicsBackend;
 
 /// How a closed-loop trial ended. Success and the grasp-failure types come from the executed grasp
 /// (GraspOutcomeType); kAbort means no grasp was executed within the view budget (paper's AR).
@@ -96,6 +98,9 @@ struct TrialOptions {
   /// docs/EVALUATION.md): coverage, TSDF error, semantic precision/recall, B_t vs the true box. Costs
   /// one ground-truth computation per trial (~0.1-0.3 s) plus ~1 ms per view.
   bool metrics = false;
+  /// Fault injection for tests (docs/RELIABILITY.md): called once with the trial's engine after the
+  /// settle, before the first frame; e.g. PhysicsBackend::inject_nan_velocity. Null = nothing.
+  std::function<void(PhysicsBackend&)> after_settle;
   /// Shared search trees for `metrics` across trials of one catalog (optional; thread safe).
   eval::MeshQueryCache* mesh_cache = nullptr;
 };
