@@ -722,7 +722,8 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
       const auto j = nlohmann::json::parse(line);
       const auto it = j.find("key");
       if (it == j.end() || !it->is_string() || !spec_keys.count(it->get<std::string>()) ||
-          j.value("experiment", std::string()) != spec.name) {
+          !j.contains("experiment") || !j["experiment"].is_string() ||
+          j["experiment"].get<std::string>() != spec.name) {
         ++foreign;
         continue;
       }

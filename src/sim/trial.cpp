@@ -17,6 +17,7 @@
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/eval/reconstruction_metrics.hpp"
+#include "nbvgrasp/grasp/antipodal_detector.hpp"
 #include "nbvgrasp/grasp/grasp_detector.hpp"
 #include "nbvgrasp/grasp/grasp_filter.hpp"
 #include "nbvgrasp/perception/detector.hpp"
@@ -181,6 +182,15 @@ class TrialRunner {
       view.grasp_ms = ms_since(grasp_start);
       result_.compute_time += view.grasp_ms / 1000.0;
       view.grasp_candidates = static_cast<int>(grasps.size());
+      // Why the analytic detector rejected its closing lines: the first question when a trial aborts.
+      if (const auto* antipodal = dynamic_cast<const grasp::AntipodalDetector*>(grasp_detector_.get())) {
+        const auto& stats = antipodal->last_stats();
+        view.grasp_rejections.clear();
+        for (std::size_t k = 1; k < stats.outcomes.size(); ++k)
+          if (stats.outcomes[k] > 0)
+            view.grasp_rejections.emplace_back(grasp::to_string(static_cast<grasp::GraspRejection>(k)),
+                                               stats.outcomes[k]);
+      }
       view.valid_grasps = static_cast<int>(valid.size());
       view.best_quality = valid.empty() ? 0.0 : valid.front().quality;
       view.stability_support = stability_.support();
@@ -537,6 +547,11 @@ std::string trial_result_to_json(const TrialResult& r) {
     jv["grasp_candidates"] = v.grasp_candidates;
     jv["valid_grasps"] = v.valid_grasps;
     jv["unreachable_grasps"] = v.unreachable_grasps;
+    if (!v.grasp_rejections.empty()) {
+      nlohmann::ordered_json rj;
+      for (const auto& [why, n] : v.grasp_rejections) rj[why] = n;
+      jv["grasp_rejections"] = rj;
+    }
     if (!v.metrics_json.empty()) jv["metrics"] = nlohmann::ordered_json::parse(v.metrics_json);
     jv["best_quality"] = v.best_quality;
     jv["stability_support"] = v.stability_support;

@@ -4,6 +4,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "nbvgrasp/core/config.hpp"
@@ -45,6 +46,8 @@ struct ViewRecord {
   VoxelBox b_t;                       ///< B_t of the target class after this view
   int grasp_candidates = 0;           ///< detector output on arrival
   int valid_grasps = 0;               ///< after the eq. 6 filter and the reachability check
+  /// Analytic detector only: closing lines rejected per reason (GraspRejection names), nonzero ones.
+  std::vector<std::pair<std::string, std::size_t>> grasp_rejections;
   int unreachable_grasps = 0;         ///< eq. 6-valid grasps dropped because the arm cannot reach them
   double best_quality = 0.0;          ///< best valid grasp quality (0 if none)
   int stability_support = 0;          ///< supporting views of the stability candidate
