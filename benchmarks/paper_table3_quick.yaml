@@ -6,7 +6,7 @@
 #   nbvgrasp experiment --config benchmarks/paper_table3.yaml --out results/ --jobs 2
 #   nbvgrasp report results/paper_table3*.jsonl --out results/table3
 experiment: paper_table3
-description: Table 3 on the first 5 evaluation scenes (seeds 1000-1004); same experiment name and keys as paper_table3.yaml, so the full run resumes from it
+description: Table 3 on the first 3 evaluation scenes (seeds 1000-1002); same experiment name and keys as paper_table3.yaml, so the full run resumes from it
 base_config: ../data/configs/paper.yaml
 backend: ode
 overrides:
@@ -16,7 +16,7 @@ policies: [semantic]
 scenes:
   generate:
     kind: packed
-    seeds: {from: 1000, to: 1004}
+    seeds: {from: 1000, to: 1002}
 trial_seeds: scene
 sweep_mode: separate
 sweeps:

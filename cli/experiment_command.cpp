@@ -11,6 +11,7 @@
 
 #include "commands.hpp"
 #include "nbvgrasp/backends/register_backends.hpp"
+#include "nbvgrasp/calib/calibration_io.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
@@ -27,6 +28,7 @@ struct ExperimentCliOptions {
   long long limit = -1;
   bool fsync = false;
   bool list = false;
+  std::string camera_calibration;
 };
 
 std::atomic<bool> g_stop{false};
@@ -95,6 +97,8 @@ void run_experiment_command(const ExperimentCliOptions& o, const GlobalOptions& 
   options.shard = shard;
   if (o.limit >= 0) options.limit = static_cast<std::size_t>(o.limit);
   options.fsync = o.fsync;
+  if (!o.camera_calibration.empty())
+    options.believed_T_flange_camera = calib::load_camera_calibration(o.camera_calibration).T_flange_camera;
   options.stop = &g_stop;
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   if (!g.json) {
@@ -155,6 +159,10 @@ void register_experiment_command(CLI::App& app, const GlobalOptions& global) {
       ->capture_default_str();
   cmd->add_option("--limit", opts->limit, "Run at most this many of the pending trials, then stop");
   cmd->add_flag("--fsync", opts->fsync, "fsync the output after every record (slower; survives power loss)");
+  cmd->add_option("--camera-calibration", opts->camera_calibration,
+                  "calib.yaml from `nbvgrasp calibrate`: the extrinsic every trial's planner believes "
+                  "(use a separate --out per calibration: it is not part of the trial keys)")
+      ->check(CLI::ExistingFile);
   cmd->add_flag("--list", opts->list, "Print the index and key of every trial of the shard and exit");
   cmd->callback([opts, &global] {
     if (!opts->list && opts->out.empty()) throw InputError("experiment: --out is required (the results folder)");

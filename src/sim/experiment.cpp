@@ -773,6 +773,7 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
         TrialOptions topt;
         topt.seed = t->seed;
         topt.metrics = spec.metrics;
+        topt.believed_T_flange_camera = options.believed_T_flange_camera;
         topt.mesh_cache = &mesh_cache;
         const TrialResult r = run_trial(scene, catalog, robot, t->config, topt);
         line = trial_record(spec, *t, trial_result_to_json(r));

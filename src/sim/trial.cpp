@@ -102,6 +102,7 @@ class TrialRunner {
   }
 
   TrialResult run() {
+    const auto start = Clock::now();
     result_.scene = scene_.name;
     result_.seed = options_.seed;
     result_.backend = config_.physics.backend;
@@ -121,6 +122,7 @@ class TrialRunner {
       result_.message = e.what();
     }
     if (!options_.record_dir.empty()) write_map_files();
+    result_.wall_time = ms_since(start) / 1000.0;
     return result_;
   }
 
@@ -253,6 +255,18 @@ class TrialRunner {
     truth_ = eval::compute_ground_truth(eval::SceneGeometry(posed, true, 0.0, options_.mesh_cache), grid_, gt);
   }
 
+  // The grasp detector checks the hand only; a low side grasp can still put the wrist (link 6, 7) into
+  // the table. Every segment between consecutive joint origins, thickened by the largest link radius of
+  // the engines' capsules (6 cm), must stay above the table top.
+  bool arm_clears_table(const robot::Joints& q) const {
+    constexpr double kLinkRadius = 0.06, kClearance = 0.005;
+    const std::array<Pose, 8> frames = believed_.link_poses(q);
+    for (std::size_t i = 1; i < frames.size(); ++i)
+      if (std::min(frames[i - 1].translation().z(), frames[i].translation().z()) < kLinkRadius + kClearance)
+        return false;
+    return true;
+  }
+
   // Valid grasps the believed arm can reach (transit end above the pregrasp, pregrasp and grasp, either of the hand's two symmetric
   // orientations), best first. Without it the best-quality grasp often approaches from beyond the
   // object toward the robot and the trial ends unreachable although reachable grasps were found.
@@ -271,7 +285,8 @@ class TrialRunner {
         A.translation().z() = std::max(P.translation().z(), GraspExecutorOptions().transit_height);
         const auto qa = believed_.solve_ik(A, robot::Frame::kTcp, q_now, o);
         const auto qp = qa ? believed_.solve_ik(P, robot::Frame::kTcp, *qa, o) : std::nullopt;
-        if (qp && believed_.solve_ik(G, robot::Frame::kTcp, *qp, o)) {
+        const auto qg = qp ? believed_.solve_ik(G, robot::Frame::kTcp, *qp, o) : std::nullopt;
+        if (qg && arm_clears_table(*qp) && arm_clears_table(*qg)) {
           out.push_back(g);
           break;
         }
@@ -566,6 +581,7 @@ std::string trial_result_to_json(const TrialResult& r) {
   nlohmann::ordered_json timing;
   timing["compute_time"] = r.compute_time;
   timing["search_time"] = r.search_time();
+  timing["wall_time"] = r.wall_time;
   nlohmann::ordered_json per_view = nlohmann::ordered_json::array();
   for (const auto& v : r.view_records)
     per_view.push_back({{"render_ms", v.render_ms},

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "nbvgrasp/core/config.hpp"
+#include "nbvgrasp/core/geometry.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp {
@@ -137,6 +138,8 @@ struct ExperimentOptions {
   Shard shard;
   std::optional<std::size_t> limit;  ///< run at most this many of the pending trials
   bool fsync = false;        ///< fsync the output after every line (survives power loss, slower)
+  /// The camera extrinsic every trial's planner believes (TrialOptions::believed_T_flange_camera).
+  std::optional<Pose> believed_T_flange_camera;
   /// Checked before each trial starts; when true no new trial starts (those in flight finish).
   const std::atomic<bool>* stop = nullptr;
   std::function<void(const ExperimentProgress&)> on_progress;  ///< called under the output lock

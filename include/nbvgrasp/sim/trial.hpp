@@ -77,6 +77,7 @@ struct TrialResult {
   int views = 0;                      ///< viewpoints selected, the initial view counting as 1
   double robot_time = 0.0;            ///< simulated time of exploration motion (s)
   double compute_time = 0.0;          ///< planner compute: integration + grasp detection + IG (s, wall)
+  double wall_time = 0.0;             ///< the whole trial, physics and rendering included (s, wall)
   double search_time() const { return robot_time + compute_time; }
   bool grasp_executed = false;
   Pose grasp_pose = Pose::Identity();
