@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -619,7 +620,12 @@ class SceneProvider {
  public:
   SceneProvider(const ExperimentSpec& spec, const ExpandedExperiment& ex, const ObjectCatalog& catalog,
                 const std::string& out_dir)
-      : spec_(spec), ex_(ex), catalog_(catalog), dir_(out_dir + "/scenes"), slots_(ex.scenes.size()) {}
+      : spec_(spec), ex_(ex), catalog_(catalog), dir_(out_dir + "/scenes"), slots_(ex.scenes.size()) {
+    // One generator for the run: its search-tree cache is then built once, not once per scene.
+    // generate() is const and the cache is thread safe, so the workers share it.
+    if (spec.scenes.generated)
+      generator_ = std::make_unique<SceneGenerator>(catalog, spec.base, generator_options(spec));
+  }
 
   /// The scene of trial scene index i; throws the generator's error (recorded as that trial's error).
   const Scene& get(std::size_t i) {
@@ -649,8 +655,7 @@ class SceneProvider {
   Scene load_or_generate(const SceneRef& ref) {
     const std::string path = dir_ + "/" + ref.id + ".json";
     if (fs::exists(path)) return load_scene(path, catalog_);
-    const SceneGenerator generator(catalog_, spec_.base, generator_options(spec_));
-    Scene scene = generator.generate(ref.seed).scene;
+    Scene scene = generator_->generate(ref.seed).scene;
     std::error_code ec;
     fs::create_directories(dir_, ec);
     const std::string tmp = path + ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(ref.seed);
@@ -665,6 +670,7 @@ class SceneProvider {
   const ObjectCatalog& catalog_;
   std::string dir_;
   std::vector<Slot> slots_;
+  std::unique_ptr<SceneGenerator> generator_;  ///< generated scenes only
 };
 
 }  // namespace

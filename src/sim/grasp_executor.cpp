@@ -229,11 +229,9 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
     std::string why = "no IK solution for the grasp pose";
     for (int flip = 0; flip < 2; ++flip) {
       const Pose G = T_grasp_in * rot_z(flip ? M_PI : 0.0);
-      const Pose P = G * Eigen::Translation3d(0, 0, -cfg_.pregrasp_distance);
+      const auto [A, P] = grasp_approach_poses(G, cfg_, opt_);
       Pose L = G;
       L.translation().z() += cfg_.lift_height;
-      Pose A = P;
-      A.translation().z() = std::max(P.translation().z(), opt_.transit_height);
       const auto qa = ik(A, q_now);
       if (!qa) {
         why = "no IK solution above the pregrasp pose (transit height)";
@@ -281,7 +279,7 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
     if (translation_distance(tcp(), T_above) > opt_.blocked_tolerance ||
         rotation_distance(tcp(), T_above) > 0.05)
       move_joints(*best_above, true);
-    const Pose T_pre = T_grasp * Eigen::Translation3d(0, 0, -cfg_.pregrasp_distance);
+    const Pose T_pre = grasp_approach_poses(T_grasp, cfg_, opt_).pregrasp;
     if (translation_distance(T_above, T_pre) > opt_.position_tolerance) {
       end_phase();
       ev_.phase = "descent";
@@ -404,6 +402,15 @@ std::string grasp_outcome_to_json(const GraspOutcome& o) {
   ev["phase_ends"] = phases;
   j["evidence"] = ev;
   return j.dump();
+}
+
+GraspApproachPoses grasp_approach_poses(const Pose& T_world_grasp, const ExecutionConfig& config,
+                                        const GraspExecutorOptions& options) {
+  GraspApproachPoses out;
+  out.pregrasp = T_world_grasp * Eigen::Translation3d(0, 0, -config.pregrasp_distance);
+  out.transit_end = out.pregrasp;
+  out.transit_end.translation().z() = std::max(out.pregrasp.translation().z(), options.transit_height);
+  return out;
 }
 
 GraspExecutor::GraspExecutor(const robot::PandaModel& model, ExecutionConfig config,

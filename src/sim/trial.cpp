@@ -112,7 +112,7 @@ class TrialRunner {
     result_.occlusion = scene_.occlusion >= 0
                             ? scene_.occlusion
                             : initial_view_occlusion(scene_, catalog_, config_, scene_.target_index,
-                                                     kOcclusionSamples, options_.seed);
+                                                     kOcclusionSamples, options_.seed, options_.mesh_cache);
     result_.config_yaml = to_yaml(config_);
     try {
       loop();
@@ -280,9 +280,7 @@ class TrialRunner {
       if (checked++ >= kMaxReachabilityChecks) break;
       for (double flip : {0.0, M_PI}) {
         const Pose G = g.pose * Eigen::AngleAxisd(flip, Eigen::Vector3d::UnitZ());
-        const Pose P = G * Eigen::Translation3d(0, 0, -config_.execution.pregrasp_distance);
-        Pose A = P;  // where GraspExecutor's transit ends, above the pregrasp
-        A.translation().z() = std::max(P.translation().z(), GraspExecutorOptions().transit_height);
+        const auto [A, P] = grasp_approach_poses(G, config_.execution);
         const auto qa = believed_.solve_ik(A, robot::Frame::kTcp, q_now, o);
         const auto qp = qa ? believed_.solve_ik(P, robot::Frame::kTcp, *qa, o) : std::nullopt;
         const auto qg = qp ? believed_.solve_ik(G, robot::Frame::kTcp, *qp, o) : std::nullopt;

@@ -78,6 +78,17 @@ struct GraspExecutorOptions {
   double transit_linear_speed = 0.2;  ///< m/s of the Cartesian transit to above the pregrasp
 };
 
+/// Where GraspExecutor drives the TCP before closing, for one orientation of a grasp: the transit ends at
+/// the pregrasp raised to options.transit_height (when lower), the descent ends at the pregrasp
+/// (config.pregrasp_distance behind the grasp along its approach). Callers that pre-check
+/// reachability (the trial) use the same poses as the executor.
+struct GraspApproachPoses {
+  Pose transit_end = Pose::Identity();
+  Pose pregrasp = Pose::Identity();
+};
+GraspApproachPoses grasp_approach_poses(const Pose& T_world_grasp, const ExecutionConfig& config,
+                                        const GraspExecutorOptions& options = GraspExecutorOptions());
+
 /// Executes a grasp on any PhysicsBackend with a robot (engine-agnostic): IK to the pregrasp
 /// (pregrasp_distance behind the grasp along its approach, the 180-degree-flipped grasp tried too),
 /// joint-space move to above the pregrasp (transit_height) while the gripper opens, straight descent

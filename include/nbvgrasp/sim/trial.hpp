@@ -105,7 +105,8 @@ struct TrialOptions {
   /// Fault injection for tests (docs/RELIABILITY.md): called once with the trial's engine after the
   /// settle, before the first frame; e.g. PhysicsBackend::inject_nan_velocity. Null = nothing.
   std::function<void(PhysicsBackend&)> after_settle;
-  /// Shared search trees for `metrics` across trials of one catalog (optional; thread safe).
+  /// Shared search trees for `metrics` and the occlusion of hand-made scenes, across trials of one
+  /// catalog (optional; thread safe).
   eval::MeshQueryCache* mesh_cache = nullptr;
 };
 
