@@ -43,6 +43,7 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco
 find_package(CGAL REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 find_package(Simbody REQUIRED)
+find_package(TBB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 

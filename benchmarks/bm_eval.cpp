@@ -57,9 +57,11 @@ void BM_GroundTruth(benchmark::State& state) {
   }
   state.SetLabel(render ? "render meshes (16k faces)" : "collision meshes (1.5k faces)");
 }
-BENCHMARK(BM_GroundTruth)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+// Wall time: the trees and the voxel slabs are built in parallel (TBB, all cores).
+BENCHMARK(BM_GroundTruth)->Arg(1)->Arg(0)->UseRealTime()->Unit(benchmark::kMillisecond);
 
-// Building the six MeshQuery objects alone (CGAL surface mesh + AABB tree, distance hierarchy).
+// Building the six MeshQuery objects alone, one after the other (CGAL surface mesh + AABB tree,
+// distance hierarchy).
 void BM_MeshQueryBuild(benchmark::State& state) {
   const auto objects = six_objects(state.range(0) != 0);
   for (auto _ : state)
@@ -86,6 +88,7 @@ BENCHMARK(BM_GroundTruthCachedTrees)
     ->Args({1, 40})
     ->Args({0, 40})
     ->Args({1, 80})
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
 // The scene generator's acceptance test: 1000 samples of the mustard bottle from the initial view.

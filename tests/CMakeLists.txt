@@ -15,7 +15,7 @@ endfunction()
 
 nbvgrasp_add_test(core_test SOURCES core_test.cpp LIBS nbvgrasp_core)
 nbvgrasp_add_test(eval_test SOURCES eval_test.cpp LIBS nbvgrasp_eval)
-nbvgrasp_add_test(eval_ground_truth_test SOURCES eval_ground_truth_test.cpp LIBS nbvgrasp_eval)
+nbvgrasp_add_test(eval_ground_truth_test SOURCES eval_ground_truth_test.cpp LIBS nbvgrasp_eval TBB::tbb)
 nbvgrasp_add_test(eval_metrics_test SOURCES eval_metrics_test.cpp LIBS nbvgrasp_eval nlohmann_json::nlohmann_json)
 nbvgrasp_add_test(eval_cli_test SOURCES eval_cli_test.cpp LIBS nbvgrasp_eval nbvgrasp_sim nlohmann_json::nlohmann_json)
 add_dependencies(eval_cli_test nbvgrasp)

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
@@ -208,6 +209,38 @@ TEST(GroundTruth, RejectsBadInput) {
   EXPECT_THROW(compute_ground_truth(SceneGeometry({{&box, Pose::Identity()}}),
                                     GridSpec(Eigen::Vector3d::Zero(), 0.3, 8), o),
                InputError);
+}
+
+TEST(GroundTruth, SameResultOnOneThreadAndOnMany) {
+  const ObjectCatalog catalog =
+      ObjectCatalog::load(std::string(NBVGRASP_TEST_DATA_DIR) + "/objects/catalog.json");
+  std::vector<PosedMesh> objects;
+  const std::vector<std::string> ids = {"025_mug", "005_tomato_soup_can", "013_apple"};
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    objects.push_back({&catalog.render_mesh(ids[i]),
+                       some_rotation(Eigen::Vector3d(0.45 + 0.06 * static_cast<double>(i), 0.0,
+                                                     0.06))});
+  const GridSpec grid = grid_around(Eigen::Vector3d(0.5, 0, 0.1), 40);
+  const auto compute = [&](std::size_t threads) {
+    const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    return compute_ground_truth(SceneGeometry(objects), grid);
+  };
+  const GroundTruthVolume serial = compute(1), parallel = compute(4);
+  EXPECT_EQ(serial.sdf_values(), parallel.sdf_values());
+  EXPECT_EQ(serial.labels(), parallel.labels());
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(serial.surface_voxels(i), parallel.surface_voxels(i));
+}
+
+TEST(GroundTruth, ParallelBuildReportsTheFirstBadObject) {
+  TriangleMesh open = test::make_box(Eigen::Vector3d::Constant(0.05));
+  open.faces.pop_back();
+  const TriangleMesh box = test::make_box(Eigen::Vector3d::Constant(0.05));
+  try {
+    SceneGeometry({{&box, Pose::Identity()}, {&open, Pose::Identity()}, {&open, Pose::Identity()}});
+    FAIL() << "an open mesh was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("object 1:"), std::string::npos) << e.what();
+  }
 }
 
 TEST(GroundTruth, CacheSharesOneTreePerMesh) {

@@ -6,4 +6,4 @@ nbvgrasp_add_module(eval
     visibility.cpp
     reconstruction_metrics.cpp
   DEPS nbvgrasp_core nbvgrasp_perception
-  PRIVATE_DEPS CGAL::CGAL nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS CGAL::CGAL nlohmann_json::nlohmann_json TBB::tbb)

@@ -15,6 +15,7 @@
 #include <CGAL/Side_of_triangle_mesh.h>
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/boost/graph/helpers.h>
+#include <tbb/parallel_for.h>
 
 #include "nbvgrasp/core/errors.hpp"
 
@@ -301,7 +302,6 @@ SceneGeometry::SceneGeometry(const std::vector<PosedMesh>& objects, bool with_ta
                              double table_height, MeshQueryCache* cache)
     : with_table_(with_table), table_height_(table_height) {
   if (!std::isfinite(table_height)) throw InputError("SceneGeometry: table height is not finite");
-  objects_.reserve(objects.size());
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const PosedMesh& pm = objects[i];
     if (pm.mesh == nullptr)
@@ -309,16 +309,28 @@ SceneGeometry::SceneGeometry(const std::vector<PosedMesh>& objects, bool with_ta
     if (!is_valid_pose(pm.T_world_object))
       throw InputError("SceneGeometry: object " + std::to_string(i) +
                        " has an invalid pose (non-finite or non-orthonormal rotation)");
-    Object o;
+  }
+  objects_.resize(objects.size());
+  // The search structures of a large mesh take tens of milliseconds each: build them side by side.
+  // The first error by object index is the one reported, as in a serial build.
+  std::vector<std::string> errors(objects.size());
+  tbb::parallel_for(std::size_t{0}, objects.size(), [&](std::size_t i) {
+    const PosedMesh& pm = objects[i];
     try {
-      o.query = cache ? cache->get(*pm.mesh) : std::make_shared<const MeshQuery>(*pm.mesh);
+      objects_[i].query = cache ? cache->get(*pm.mesh) : std::make_shared<const MeshQuery>(*pm.mesh);
     } catch (const InputError& e) {
-      throw InputError("SceneGeometry: object " + std::to_string(i) + ": " + e.what());
+      errors[i] = e.what();
     }
+  });
+  for (std::size_t i = 0; i < objects.size(); ++i)
+    if (!errors[i].empty())
+      throw InputError("SceneGeometry: object " + std::to_string(i) + ": " + errors[i]);
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const PosedMesh& pm = objects[i];
+    Object& o = objects_[i];
     o.T_world_object = pm.T_world_object;
     o.T_object_world = pm.T_world_object.inverse();
     for (const auto& v : pm.mesh->vertices) o.world_bounds.extend(pm.T_world_object * v);
-    objects_.push_back(std::move(o));
   }
 }
 
@@ -400,12 +412,17 @@ GroundTruthVolume compute_ground_truth(const SceneGeometry& scene, const GridSpe
       hi[a] = std::min(n - 1, static_cast<int>(std::floor(hi_c)));
     }
     if ((lo.array() > hi.array()).any()) continue;
-    std::vector<std::uint32_t>& surface = gt.surface_[static_cast<std::size_t>(i)];
     const std::int32_t label = 1 + i;
     const Eigen::Vector3d step = obj.T_object_world.linear() * Eigen::Vector3d(0, 0, h);
-    Eigen::Vector3d hint = Eigen::Vector3d::Zero();
-    bool have_hint = false;
-    for (int x = lo.x(); x <= hi.x(); ++x) {
+    // Slabs of constant x write disjoint voxels, so they run in parallel. Each slab starts its own
+    // chain of closest-point hints, and its surface voxels are kept apart and joined in x order,
+    // so the result does not depend on how the slabs are scheduled.
+    std::vector<std::vector<std::uint32_t>> slab_surface(
+        static_cast<std::size_t>(hi.x() - lo.x() + 1));
+    tbb::parallel_for(lo.x(), hi.x() + 1, [&](int x) {
+      std::vector<std::uint32_t>& surface = slab_surface[static_cast<std::size_t>(x - lo.x())];
+      Eigen::Vector3d hint = Eigen::Vector3d::Zero();
+      bool have_hint = false;
       for (int y = lo.y(); y <= hi.y(); ++y) {
         Eigen::Vector3d p = obj.T_object_world * grid.voxel_center(VoxelIndex(x, y, lo.z()));
         double prev_bound = -1.0;  // lower bound on the previous voxel's distance; < 0: none yet
@@ -451,7 +468,9 @@ GroundTruthVolume compute_ground_truth(const SceneGeometry& scene, const GridSpe
           if (exact && d <= half_diagonal) surface.push_back(static_cast<std::uint32_t>(index));
         }
       }
-    }
+    });
+    std::vector<std::uint32_t>& surface = gt.surface_[static_cast<std::size_t>(i)];
+    for (const auto& part : slab_surface) surface.insert(surface.end(), part.begin(), part.end());
   }
   gt.occupied_counts_.assign(static_cast<std::size_t>(count), 0);
   for (const std::int32_t l : gt.labels_)

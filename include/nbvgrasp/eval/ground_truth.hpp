@@ -91,7 +91,8 @@ class SceneGeometry {
   };
 
   /// Throws InputError when a mesh pointer is null, a pose is invalid or a mesh is not closed.
-  /// With a cache, trees are shared with other scenes using the same meshes.
+  /// With a cache, trees are shared with other scenes using the same meshes. The objects' search
+  /// trees are built in parallel (TBB).
   explicit SceneGeometry(const std::vector<PosedMesh>& objects, bool with_table = true,
                          double table_height = 0.0, MeshQueryCache* cache = nullptr);
 
@@ -186,7 +187,8 @@ class GroundTruthVolume {
 /// Computes the ground truth at the centres of `grid`. Per object only the voxels within its world
 /// box grown by the band are visited; distances use the 1-Lipschitz bound |d(p) - d(q)| <= |p - q|
 /// to skip queries that are certain to be clamped, and inside tests are only made where the sign
-/// can change. Throws InputError when the band is not positive.
+/// can change. Slabs of constant x run in parallel (TBB); the result is the same for any number of
+/// threads. Throws InputError when the band is not positive.
 GroundTruthVolume compute_ground_truth(const SceneGeometry& scene, const GridSpec& grid,
                                        const GroundTruthOptions& options = {});
 
