@@ -102,12 +102,30 @@ void BM_SceneGenerate(benchmark::State& state, const std::string& engine, const 
   state.counters["settle_sim_s"] = benchmark::Counter(settle, benchmark::Counter::kAvgIterations);
 }
 
+// Building the backend for data/scenes/simple_three.json (robot, table, three YCB trimeshes): the
+// part of a trial's setup that BM_GraspExecute leaves out.
+void BM_BackendConstruct(benchmark::State& state, const std::string& engine) {
+  Fixture& f = fixture();
+  const Config config;
+  sim::BackendSetup setup;
+  setup.scene = &f.scene;
+  setup.catalog = &f.catalog;
+  setup.robot = &f.robot;
+  setup.physics = config.physics;
+  setup.initial_joints = f.robot.ready();
+  for (auto _ : state) benchmark::DoNotOptimize(sim::make_backend(engine, setup));
+}
+
 }  // namespace
 }  // namespace nbvgrasp
 
 int main(int argc, char** argv) {
   using nbvgrasp::BM_GraspExecute;
   using nbvgrasp::BM_SceneGenerate;
+  using nbvgrasp::BM_BackendConstruct;
+  benchmark::RegisterBenchmark("BM_BackendConstruct/ode", BM_BackendConstruct, std::string("ode"))
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
   benchmark::RegisterBenchmark("BM_GraspExecute/ode", BM_GraspExecute, std::string("ode"))
       ->Unit(benchmark::kMillisecond)
       ->UseRealTime()

@@ -403,6 +403,38 @@ TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerial) {
   EXPECT_EQ(records_by_key({dir / "tiny.jsonl"}), reference());
 }
 
+// The same on the second engine (Simbody keeps per-instance state and must not share any between
+// the workers): two Simbody trials, serial and on two jobs, give the same records.
+TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerialOnSimbody) {
+  const ExperimentSpec spec = parse(
+      "experiment: tiny_simbody\n"
+      "base_config: " + kData + "/configs/paper.yaml\n"
+      "backend: simbody\n"
+      "overrides:\n"
+      "  planner.max_views: 1\n"
+      "  planner.num_candidates: 16\n"
+      "  execution.hold_time: 0.2\n"
+      "policies: [initial]\n"
+      "scenes:\n"
+      "  files: [" + kData + "/scenes/simple_three.json]\n"
+      "trial_seeds: [7, 8]\n");
+  std::map<std::string, std::string> by_jobs[2];
+  for (int jobs = 1; jobs <= 2; ++jobs) {
+    const fs::path dir = scratch_dir("simbody_jobs" + std::to_string(jobs));
+    ExperimentOptions o;
+    o.out_dir = dir.string();
+    o.jobs = jobs;
+    const ExperimentSummary s = run_experiment(spec, catalog(), panda(), o);
+    EXPECT_EQ(s.run, 2u);
+    EXPECT_EQ(s.errors, 0u);
+    by_jobs[jobs - 1] = records_by_key({dir / "tiny_simbody.jsonl"});
+  }
+  ASSERT_EQ(by_jobs[0].size(), 2u);
+  for (const auto& [key, record] : by_jobs[0])
+    EXPECT_NE(record.find("\"backend\":\"simbody\""), std::string::npos) << key;
+  EXPECT_EQ(by_jobs[0], by_jobs[1]);
+}
+
 TEST(ExperimentRun, TwoShardsMergedEqualTheFullRun) {
   const fs::path dir = scratch_dir("shards");
   const ExperimentSummary a = run(dir, 2, "1/2");
@@ -714,6 +746,26 @@ TEST(Report, WritesTablesAndPlotsAndSkipsCoverageWithoutMetrics) {
   }
   EXPECT_FALSE(fs::exists(dir / "out" / "coverage.png"));
   EXPECT_EQ(read_file(dir / "out" / "report.csv"), report_csv(r));
+}
+
+TEST(Report, PlotsStayBoundedForManyGroupsAndLongNames) {
+  const fs::path dir = scratch_dir("report_big");
+  std::string lines;
+  const std::string long_name(5000, 'p');
+  for (int i = 0; i < 500; ++i)
+    lines += record("k" + std::to_string(i), long_name + std::to_string(i), "success", 1, 1.0) + "\n";
+  write_file(dir / "big.jsonl", lines);
+  const Report r = build_report({(dir / "big.jsonl").string()});
+  ASSERT_EQ(r.groups.size(), 500u);
+  write_report(r, (dir / "out").string());
+  for (const char* png : {"outcomes.png", "views.png"}) {
+    const cv::Mat img = cv::imread((dir / "out" / png).string());
+    ASSERT_FALSE(img.empty()) << png;
+    EXPECT_LT(img.cols, 1600) << png;
+    EXPECT_LT(img.rows, 2400) << png;
+  }
+  // The tables keep every group.
+  EXPECT_NE(report_csv(r).find(long_name + "499"), std::string::npos);
 }
 
 TEST(Report, CoverageCurveCarriesFinishedTrialsForward) {

@@ -8,6 +8,7 @@ nbvgrasp_add_module(sim
     image_io.cpp
     physics_backend.cpp
     report.cpp
+    results_file.cpp
     rgbd_renderer.cpp
     scene.cpp
     scene_generator.cpp

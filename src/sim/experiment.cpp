@@ -571,47 +571,6 @@ std::string experiment_output_path(const std::string& out_dir, const std::string
   return (fs::path(out_dir) / file).string();
 }
 
-ResultsFile read_results_file(const std::string& path) {
-  ResultsFile out;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return out;
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string data = buffer.str();
-  std::size_t pos = 0;
-  std::size_t line_no = 0;
-  while (pos < data.size()) {
-    ++line_no;
-    const std::size_t nl = data.find('\n', pos);
-    if (nl == std::string::npos) {  // no trailing newline: the last write did not finish
-      out.torn_tail = true;
-      out.torn_text = data.substr(pos);
-      break;
-    }
-    const std::string line = data.substr(pos, nl - pos);
-    if (line.find_first_not_of(" \t\r") == std::string::npos) {
-      pos = nl + 1;
-      out.valid_bytes = pos;
-      continue;
-    }
-    const auto parsed = nlohmann::json::parse(line, nullptr, false);
-    if (parsed.is_discarded() || !parsed.is_object()) {
-      if (nl + 1 >= data.size()) {  // an invalid last line is torn as well
-        out.torn_tail = true;
-        out.torn_text = data.substr(pos);
-        break;
-      }
-      throw InputError(path + ":" + std::to_string(line_no) +
-                       ": not a valid JSON record (only the last line can be torn by an interrupted run); "
-                       "fix or remove that line");
-    }
-    out.lines.push_back(line);
-    pos = nl + 1;
-    out.valid_bytes = pos;
-  }
-  return out;
-}
-
 namespace {
 
 // Generated scenes of one run: each made once (by whichever worker needs it first) and kept on disk, so

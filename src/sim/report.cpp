@@ -16,7 +16,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/sim/experiment.hpp"
+#include "nbvgrasp/sim/results_file.hpp"
 
 namespace nbvgrasp::sim {
 namespace {
@@ -446,6 +446,19 @@ int text_width(const std::string& s, double scale = 0.45) {
   return cv::getTextSize(s, kFont, scale, 1, &baseline).width;
 }
 
+// Plot size limits: the plots stay readable (and their images bounded in size) however many groups
+// or however long the names in the records; the Markdown and CSV tables always list everything.
+constexpr std::size_t kMaxPlotRows = 60;
+constexpr std::size_t kMaxLabelChars = 60;
+
+std::size_t plot_rows(const Report& report) { return std::min(report.groups.size(), kMaxPlotRows); }
+
+std::string rows_note(const Report& report) {
+  if (report.groups.size() <= kMaxPlotRows) return "";
+  return " [first " + std::to_string(kMaxPlotRows) + " of " + std::to_string(report.groups.size()) +
+         " groups; all in the tables]";
+}
+
 std::string plot_label(const Report& report, const ReportGroup& g) {
   std::set<std::string> experiments;
   for (const auto& x : report.groups) experiments.insert(x.experiment);
@@ -455,6 +468,7 @@ std::string plot_label(const Report& report, const ReportGroup& g) {
     s += " " + (dot == std::string::npos ? k : k.substr(dot + 1)) + "=" + v;
   }
   if (experiments.size() > 1) s = g.experiment + ": " + s;
+  if (s.size() > kMaxLabelChars) s = s.substr(0, kMaxLabelChars - 3) + "...";
   return s;
 }
 
@@ -465,7 +479,8 @@ struct Frame {
 
 Frame horizontal_frame(const Report& report, const std::string& title, int rows) {
   int label_w = 0;
-  for (const auto& g : report.groups) label_w = std::max(label_w, text_width(plot_label(report, g)));
+  for (std::size_t i = 0; i < plot_rows(report); ++i)
+    label_w = std::max(label_w, text_width(plot_label(report, report.groups[i])));
   Frame f;
   f.left = label_w + 20;
   f.top = 50;
@@ -494,10 +509,11 @@ void write_png(const std::string& path, const cv::Mat& img) {
 }
 
 void plot_outcomes(const Report& report, const std::string& path) {
-  Frame f = horizontal_frame(report, "Trial outcomes per policy (SR green, GFR orange, PE red, error purple, AR grey)",
-                             static_cast<int>(report.groups.size()));
+  Frame f = horizontal_frame(
+      report, "Trial outcomes per policy (SR green, GFR orange, PE red, error purple, AR grey)" + rows_note(report),
+      static_cast<int>(plot_rows(report)));
   x_axis(f, 100.0, 10, "% of trials");
-  for (std::size_t i = 0; i < report.groups.size(); ++i) {
+  for (std::size_t i = 0; i < plot_rows(report); ++i) {
     const ReportGroup& g = report.groups[i];
     const int y0 = f.top + static_cast<int>(i) * 34 + 6;
     const int y1 = y0 + 22;
@@ -526,10 +542,11 @@ void plot_views(const Report& report, const std::string& path) {
   for (const auto& g : report.groups) max_v = std::max(max_v, g.views.mean + g.views.std);
   const double axis_max = std::ceil(max_v);
   const int ticks = static_cast<int>(std::min(axis_max, 15.0));
-  Frame f = horizontal_frame(report, "Views per trial (mean, whiskers: +- 1 std)", static_cast<int>(report.groups.size()));
+  Frame f = horizontal_frame(report, "Views per trial (mean, whiskers: +- 1 std)" + rows_note(report),
+                             static_cast<int>(plot_rows(report)));
   x_axis(f, axis_max, std::max(ticks, 1), "viewpoints");
   auto to_x = [&](double v) { return f.left + static_cast<int>(std::lround(f.width * v / axis_max)); };
-  for (std::size_t i = 0; i < report.groups.size(); ++i) {
+  for (std::size_t i = 0; i < plot_rows(report); ++i) {
     const ReportGroup& g = report.groups[i];
     const int y0 = f.top + static_cast<int>(i) * 34 + 6;
     const int y1 = y0 + 22;
@@ -565,7 +582,8 @@ void plot_coverage(const Report& report, const std::string& path) {
     cv::line(img, {left, y}, {left + width, y}, kGrid, 1);
     put(img, fixed(t / 10.0, 1), {left - 35, y + 5});
   }
-  for (std::size_t v = 1; v <= max_views; ++v) {
+  const std::size_t tick_step = (max_views + 29) / 30;  // at most 30 labelled ticks
+  for (std::size_t v = 1; v <= max_views; v += tick_step) {
     const int x = to_x(static_cast<double>(v));
     cv::line(img, {x, top + height}, {x, top + height + 5}, kBlack, 1);
     put(img, std::to_string(v), {x - text_width(std::to_string(v)) / 2, top + height + 20});

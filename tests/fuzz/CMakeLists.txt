@@ -19,15 +19,10 @@ add_library(nbvgrasp_fuzz_perception STATIC ${NBVGRASP_SRC}/perception/detector.
 target_link_libraries(nbvgrasp_fuzz_perception PUBLIC nbvgrasp_core
                       PRIVATE opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 
-# The report reader needs read_results_file from experiment.cpp, whose experiment runner refers to
-# the whole simulator. lld's section garbage collection drops most of the runner; the three trial
-# functions its worker lambda still names (run_trial, trial_result_to_json, to_string(TrialOutcome))
-# are left unresolved: the fuzz target never reaches run_experiment, so they are never called.
-# (A separate results_file.cpp for read_results_file would remove the need for this.)
-add_library(nbvgrasp_fuzz_report STATIC ${NBVGRASP_SRC}/sim/report.cpp ${NBVGRASP_SRC}/sim/experiment.cpp)
-target_compile_options(nbvgrasp_fuzz_report PRIVATE -ffunction-sections -fdata-sections)
+# The report and its JSONL reader (results_file.cpp), without the experiment runner.
+add_library(nbvgrasp_fuzz_report STATIC ${NBVGRASP_SRC}/sim/report.cpp ${NBVGRASP_SRC}/sim/results_file.cpp)
 target_link_libraries(nbvgrasp_fuzz_report PUBLIC nbvgrasp_core
-                      PRIVATE nlohmann_json::nlohmann_json ${NBVGRASP_YAML_TARGET} opencv_core opencv_imgproc
+                      PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc
                               opencv_imgcodecs)
 
 # CGAL's polygon-soup reader behind `objects prepare` (STL); one heavy translation unit.
@@ -60,7 +55,6 @@ nbvgrasp_add_fuzzer(detections nbvgrasp_fuzz_perception)
 nbvgrasp_add_fuzzer(results_jsonl nbvgrasp_fuzz_report)
 target_link_options(fuzz_calib_yaml PRIVATE -fuse-ld=lld -Wl,--gc-sections)
 target_link_options(fuzz_poses_csv PRIVATE -fuse-ld=lld -Wl,--gc-sections)
-target_link_options(fuzz_results_jsonl PRIVATE -fuse-ld=lld -Wl,--gc-sections -Wl,--warn-unresolved-symbols)
 
 add_custom_target(fuzzers DEPENDS fuzz_scene fuzz_config fuzz_mesh_ply fuzz_mesh_obj fuzz_mesh_stl fuzz_calib_yaml fuzz_poses_csv
                                   fuzz_detections fuzz_results_jsonl)
