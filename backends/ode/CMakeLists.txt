@@ -2,5 +2,6 @@
 nbvgrasp_add_module(backend_ode
   SOURCES
     ode_backend.cpp
+    table_contacts.cpp
   DEPS nbvgrasp_sim nbvgrasp_robot
   PRIVATE_DEPS PkgConfig::ODE)

@@ -16,6 +16,7 @@
 #include <deque>
 #include <limits>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -25,6 +26,7 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
+#include "table_contacts.hpp"
 
 namespace nbvgrasp::backends {
 namespace {
@@ -166,6 +168,7 @@ struct MeshData {
   std::vector<double> vertices;
   std::vector<dTriIndex> indices;
   dTriMeshDataID data = nullptr;
+  std::unique_ptr<ode_internal::TableContactMesh> table;  // its contacts with the table plane
 };
 
 // One reported body. Several reported bodies may share an ODE body (link 7 and the hand).
@@ -286,6 +289,7 @@ class OdeBackend final : public sim::PhysicsBackend {
   std::vector<Body> bodies_;
   std::vector<BodyInfo> infos_;
   std::map<dGeomID, BodyHandle> geom_owner_;
+  std::map<dGeomID, const ode_internal::TableContactMesh*> table_contact_mesh_;  // object geoms
   std::vector<dGeomID> geoms_;
   std::deque<MeshData> meshes_;
   BodyHandle table_ = kNoBody;
@@ -378,7 +382,7 @@ void OdeBackend::add_geom(dGeomID g, BodyHandle h, unsigned long category, unsig
 }
 
 void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& catalog) {
-  std::map<std::string, dTriMeshDataID> data_by_id;
+  std::map<std::string, const MeshData*> data_by_id;
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
     const auto& so = scene.objects[i];
     const ObjectInfo& info = catalog.get(so.id);
@@ -400,7 +404,8 @@ void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& cat
                                   (1U << dTRIDATAPREPROCESS_BUILD_CONCAVE_EDGES) |
                                       (1U << dTRIDATAPREPROCESS_BUILD_FACE_ANGLES),
                                   nullptr);
-      it = data_by_id.emplace(so.id, md.data).first;
+      md.table = std::make_unique<ode_internal::TableContactMesh>(md.vertices, md.indices);
+      it = data_by_id.emplace(so.id, &md).first;
     }
     dBodyID b = dBodyCreate(world_);
     // Catalog meshes are centred on the COM; a non-zero com field would need an offset geom.
@@ -409,7 +414,8 @@ void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& cat
     set_ode_body_pose(b, so.T_world_object * translation(info.com));
     const BodyHandle h =
         add_body(BodyKind::kObject, so.id, static_cast<int>(i), b, translation(-info.com));
-    dGeomID g = dCreateTriMesh(space_, it->second, nullptr, nullptr, nullptr);
+    dGeomID g = dCreateTriMesh(space_, it->second->data, nullptr, nullptr, nullptr);
+    table_contact_mesh_[g] = it->second->table.get();
     dGeomSetBody(g, b);
     if (!info.com.isZero()) set_geom_offset(g, translation(-info.com));
     add_geom(g, h, kObjectBit, kTableBit | kObjectBit | kRobotBit);
@@ -724,7 +730,12 @@ void OdeBackend::on_near(dGeomID o1, dGeomID o2) {
     std::swap(h1, h2);
   }
   dContact contact[kMaxContactsPerPair];
-  const int n = dCollide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
+  int n;
+  const auto table_mesh = h2 == table_ ? table_contact_mesh_.find(o1) : table_contact_mesh_.end();
+  if (table_mesh != table_contact_mesh_.end())
+    n = table_mesh->second->collide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
+  else
+    n = dCollide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
   if (n <= 0) return;
   const BodyKind k1 = bodies_[h1].info.kind;
   const BodyKind k2 = bodies_[h2].info.kind;

@@ -1,0 +1,82 @@
+#include "table_contacts.hpp"
+
+#include <algorithm>
+#include <cstddef>
+#include <stdexcept>
+
+namespace nbvgrasp::backends::ode_internal {
+
+TableContactMesh::TableContactMesh(const std::vector<double>& xyz,
+                                   const std::vector<dTriIndex>& corners) {
+  if (xyz.size() % 3 != 0 || corners.size() % 3 != 0)
+    throw std::invalid_argument("TableContactMesh: vertex and corner arrays must hold triples");
+  xyz_.reserve(xyz.size());
+  for (double c : xyz) xyz_.push_back(static_cast<double>(static_cast<float>(c)));
+  const std::size_t n = xyz.size() / 3;
+  corners_.reserve(corners.size());
+  for (dTriIndex i : corners) {
+    if (static_cast<std::size_t>(i) >= n)
+      throw std::invalid_argument("TableContactMesh: corner index outside the vertex array");
+    corners_.push_back(static_cast<int>(i));
+  }
+  seen_.assign(n, 0u);
+}
+
+int TableContactMesh::collide(dGeomID trimesh, dGeomID plane, int max_contacts,
+                              dContactGeom* contacts, int skip) const {
+  if (max_contacts <= 0) return 0;
+  dVector4 p;
+  dGeomPlaneGetParams(plane, p);
+  // The box holds every vertex: when its lowest corner along the normal is above the plane (with a
+  // micrometre of margin for the box's own rounding), no corner can be below it.
+  dReal box[6];
+  dGeomGetAABB(trimesh, box);
+  const double lowest = (p[0] >= 0 ? box[0] : box[1]) * p[0] + (p[1] >= 0 ? box[2] : box[3]) * p[1] +
+                        (p[2] >= 0 ? box[4] : box[5]) * p[2];
+  if (lowest > p[3] + 1e-6) return 0;
+  const dReal* pos = dGeomGetPosition(trimesh);
+  const dReal* R = dGeomGetRotation(trimesh);  // 3x4, row-major
+  // Corners in ODE's order until the contacts are full.
+  ++stamp_;
+  if (stamp_ == 0) {  // wrapped: forget every vertex
+    std::fill(seen_.begin(), seen_.end(), 0u);
+    stamp_ = 1;
+  }
+  int count = 0;
+  const int n_corners = static_cast<int>(corners_.size());
+  for (int k = 0; k < n_corners; ++k) {
+    const std::size_t vi = static_cast<std::size_t>(corners_[static_cast<std::size_t>(k)]);
+    // Like ODE, a vertex is tested once, at its first corner (its triangle is the contact's side1).
+    if (seen_[vi] == stamp_) continue;
+    seen_[vi] = stamp_;
+    const double* l = &xyz_[3 * vi];
+    double w[3];
+    // The same operations in the same order as ODE (dMultiply0_331, then the translation, then
+    // alpha = p[3] - dot(p, vertex)), so the values are identical.
+    w[0] = R[0] * l[0] + R[1] * l[1] + R[2] * l[2];
+    w[1] = R[4] * l[0] + R[5] * l[1] + R[6] * l[2];
+    w[2] = R[8] * l[0] + R[9] * l[1] + R[10] * l[2];
+    w[0] += pos[0];
+    w[1] += pos[1];
+    w[2] += pos[2];
+    const double depth = p[3] - (p[0] * w[0] + p[1] * w[1] + p[2] * w[2]);
+    if (!(depth > 0)) continue;
+    dContactGeom* c = reinterpret_cast<dContactGeom*>(reinterpret_cast<char*>(contacts) +
+                                                      static_cast<std::ptrdiff_t>(count) * skip);
+    c->pos[0] = w[0];
+    c->pos[1] = w[1];
+    c->pos[2] = w[2];
+    c->normal[0] = p[0];
+    c->normal[1] = p[1];
+    c->normal[2] = p[2];
+    c->depth = depth;
+    c->g1 = trimesh;
+    c->g2 = plane;
+    c->side1 = k / 3;  // the triangle
+    c->side2 = -1;
+    if (++count >= max_contacts) break;
+  }
+  return count;
+}
+
+}  // namespace nbvgrasp::backends::ode_internal

@@ -1,0 +1,38 @@
+#pragma once
+
+// Contacts of an object trimesh with the table plane, with exactly the output of ODE 0.16's
+// dCollideTrimeshPlane (the first max_contacts vertices below the plane, each vertex once, in the
+// order of the triangles' corners) but cheaper: it returns at once when the trimesh's box lies above
+// the plane (ODE walks all ~1500 triangles of a collision mesh every step to find nothing), and it
+// reads the vertices directly instead of through OPCODE's per-triangle fetch and ODE's per-call reset
+// of a vertex-use cache. Backend-internal: ODE's headers stay out of the public include tree.
+
+#include <vector>
+
+#include <ode/ode.h>
+
+namespace nbvgrasp::backends::ode_internal {
+
+/// A trimesh as ODE's collider reads it: vertices rounded to float (OPCODE stores floats) and the
+/// triangle corners in ODE's order. Its scratch state makes collide() not thread safe: one instance
+/// per backend, used by that backend's thread.
+class TableContactMesh {
+ public:
+  /// `xyz`: 3 doubles per vertex; `corners`: 3 vertex indices per triangle (as given to
+  /// dGeomTriMeshDataBuild*).
+  TableContactMesh(const std::vector<double>& xyz, const std::vector<dTriIndex>& corners);
+
+  /// Writes up to max_contacts contacts of `trimesh` (a geom of this mesh) with `plane` into
+  /// `contacts` (stride `skip` bytes) and returns their number, as
+  /// dCollide(trimesh, plane, max_contacts, contacts, skip) does.
+  int collide(dGeomID trimesh, dGeomID plane, int max_contacts, dContactGeom* contacts,
+              int skip) const;
+
+ private:
+  std::vector<double> xyz_;     // float-rounded, 3 per vertex
+  std::vector<int> corners_;    // vertex index per triangle corner
+  mutable std::vector<unsigned> seen_;     // scratch: stamp_ of the call that tested it
+  mutable unsigned stamp_ = 0;
+};
+
+}  // namespace nbvgrasp::backends::ode_internal
