@@ -13,6 +13,8 @@ bdir="${NBVGRASP_ASAN_BUILD_DIR:-${root}/build-asan}"
 jobs="${NBVGRASP_JOBS:-$(nproc 2>/dev/null || echo 2)}"
 
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:strict_init_order=1}"
+# Leaks inside Simbody itself (see the file); everything else is reported.
+export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=${root}/scripts/lsan.supp:print_suppressions=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 export NBVGRASP_DATA_DIR="${root}/data"
 

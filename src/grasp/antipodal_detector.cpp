@@ -863,11 +863,14 @@ std::vector<Grasp> AntipodalDetector::detect(const perception::TsdfVolume& tsdf)
   const double r = options_.nms_radius_voxels * h;
   const double r2 = r * r;
   const double cell = std::max(r, 1e-6);
+  constexpr std::int64_t kCellY = std::int64_t{1} << 21, kCellX = kCellY << 21;
   auto key = [cell](const Eigen::Vector3d& p) {
     const auto q = [cell](double x) {
       return static_cast<std::int64_t>(std::floor(x / cell)) + (1 << 20);
     };
-    return (q(p.x()) << 42) | (q(p.y()) << 21) | q(p.z());
+    // Sums of multiples, not shifts: the neighbour offsets below are negative (shifting a negative
+    // value is undefined before C++20; UBSan flagged it).
+    return q(p.x()) * kCellX + q(p.y()) * kCellY + q(p.z());
   };
   std::unordered_map<std::int64_t, std::vector<int>> buckets;
   std::vector<Grasp> out;
@@ -878,8 +881,7 @@ std::vector<Grasp> AntipodalDetector::detect(const perception::TsdfVolume& tsdf)
     for (int dx = -1; dx <= 1 && !suppressed; ++dx)
       for (int dy = -1; dy <= 1 && !suppressed; ++dy)
         for (int dz = -1; dz <= 1 && !suppressed; ++dz) {
-          auto it = buckets.find(k0 + (static_cast<std::int64_t>(dx) << 42) +
-                                 (static_cast<std::int64_t>(dy) << 21) + dz);
+          auto it = buckets.find(k0 + dx * kCellX + dy * kCellY + dz);
           if (it == buckets.end()) continue;
           for (int idx : it->second)
             if ((out[idx].position() - p).squaredNorm() <= r2) {
