@@ -27,6 +27,7 @@
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/experiment.hpp"
+#include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/report.hpp"
 
 namespace nbvgrasp::sim {
@@ -433,6 +434,42 @@ TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerialOnSimbody) {
   for (const auto& [key, record] : by_jobs[0])
     EXPECT_NE(record.find("\"backend\":\"simbody\""), std::string::npos) << key;
   EXPECT_EQ(by_jobs[0], by_jobs[1]);
+}
+
+// A blow-up (an absurd force) in one trial and a NaN state in another: both end as physics-error with
+// what happened in the record, and the experiment goes on; the other trials are exactly the reference
+// ones.
+TEST(ExperimentRun, InjectedPhysicsFaultsEndTheirTrialsAndTheRunGoesOn) {
+  const ExpandedExperiment ex = expand_experiment(tiny_spec(), catalog());
+  ASSERT_GE(ex.trials.size(), 3u);
+  // The force needs a trial that steps the engine after the settle: `top` moves the arm (an
+  // `initial` trial that finds no grasp ends without another step).
+  const std::string nan_key = ex.trials[0].key;
+  std::string force_key;
+  for (const auto& t : ex.trials)
+    if (t.policy == "top" && force_key.empty()) force_key = t.key;
+  ASSERT_FALSE(force_key.empty());
+  const fs::path dir = scratch_dir("faults");
+  ExperimentOptions o;
+  o.out_dir = dir.string();
+  o.after_settle = [&](const std::string& key, PhysicsBackend& b) {
+    if (key == nan_key) b.inject_nan_velocity(0);
+    if (key == force_key) b.apply_object_wrench(0, Eigen::Vector3d(0, 0, 1e9), Eigen::Vector3d::Zero());
+  };
+  const ExperimentSummary s = run_experiment(tiny_spec(), catalog(), panda(), o);
+  EXPECT_EQ(s.run, ex.trials.size());
+  const auto records = records_by_key({dir / "tiny.jsonl"});
+  ASSERT_EQ(records.size(), ex.trials.size());
+  for (const std::string& key : {nan_key, force_key}) {
+    const json j = json::parse(records.at(key));
+    EXPECT_EQ(j.at("outcome"), "physics-error") << key;
+    EXPECT_FALSE(j.at("message").get<std::string>().empty()) << key;
+  }
+  for (const auto& [key, record] : records) {
+    if (key != nan_key && key != force_key) {
+      EXPECT_EQ(record, reference().at(key)) << key;
+    }
+  }
 }
 
 TEST(ExperimentRun, TwoShardsMergedEqualTheFullRun) {

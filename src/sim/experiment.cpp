@@ -740,6 +740,8 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
         topt.metrics = spec.metrics;
         topt.believed_T_flange_camera = options.believed_T_flange_camera;
         topt.mesh_cache = &mesh_cache;
+        if (options.after_settle)
+          topt.after_settle = [&options, t](PhysicsBackend& b) { options.after_settle(t->key, b); };
         const TrialResult r = run_trial(scene, catalog, robot, t->config, topt);
         line = trial_record(spec, *t, trial_result_to_json(r));
         outcome = to_string(r.outcome);

@@ -9,9 +9,9 @@
 #include <utility>
 #include <vector>
 
-#include "nbvgrasp/sim/results_file.hpp"
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/geometry.hpp"
+#include "nbvgrasp/sim/results_file.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp {
@@ -22,6 +22,8 @@ class PandaModel;
 }  // namespace nbvgrasp
 
 namespace nbvgrasp::sim {
+
+class PhysicsBackend;
 
 /// How the values of several sweeps combine (docs/EXPERIMENTS.md).
 enum class SweepMode {
@@ -145,6 +147,9 @@ struct ExperimentOptions {
   const std::atomic<bool>* stop = nullptr;
   std::function<void(const ExperimentProgress&)> on_progress;  ///< called under the output lock
   std::function<void(const std::string&)> on_message;          ///< notes (resume, repair) for people
+  /// Fault injection for tests (docs/RELIABILITY.md): called with each trial's key and engine after
+  /// the settle (TrialOptions::after_settle), from the worker running that trial. Null = nothing.
+  std::function<void(const std::string& key, PhysicsBackend&)> after_settle;
 };
 
 struct ExperimentSummary {
