@@ -548,19 +548,27 @@ TEST(ExperimentCli, KilledRunResumesWithoutLossOrDuplicates) {
   const fs::path out = dir / "results";
   const fs::path file = out / "tiny.jsonl";
   (void)reference();
-  // SIGKILL at a random moment after the first record: usually in the middle of a trial, sometimes
-  // in the middle of a write.
+  // Up to three rounds: start (or resume) the run and SIGKILL it at a random moment after its next
+  // record, usually in the middle of a trial, sometimes in the middle of a write. Every round must
+  // add at least one record, so the kills make progress.
   Rng rng = make_rng(static_cast<std::uint64_t>(::getpid()), "kill");
-  const pid_t pid = spawn_cli({"experiment", "--config", spec.string(), "--out", out.string(), "--jobs", "2"},
-                              dir / "log1.txt");
-  ASSERT_TRUE(wait_for_lines(pid, file, 1)) << read_file(dir / "log1.txt");
-  std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(uniform(rng, 0.0, 1500.0))));
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before the kill; " << read_file(dir / "log1.txt");
-  const std::size_t before = complete_lines(file);
-  ASSERT_LT(before, 6u);
+  int kills = 0;
+  for (int round = 0; round < 3; ++round) {
+    const std::size_t before = complete_lines(file);
+    if (before + 1 >= 6) break;  // too close to the end to kill within a trial
+    const fs::path log = dir / ("log" + std::to_string(round) + ".txt");
+    const pid_t pid =
+        spawn_cli({"experiment", "--config", spec.string(), "--out", out.string(), "--jobs", "2"}, log);
+    if (!wait_for_lines(pid, file, before + 1)) break;  // it finished first
+    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(uniform(rng, 0.0, 1500.0))));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    if (!WIFSIGNALED(status)) break;  // finished before the kill
+    ++kills;
+  }
+  ASSERT_GE(kills, 1) << "no run was killed";
+  ASSERT_LT(complete_lines(file), 6u);
 
   const test::CommandResult r =
       test::run_cli("experiment --config " + spec.string() + " --out " + out.string() + " --jobs 2");
