@@ -310,7 +310,7 @@ class OdeBackend final : public sim::PhysicsBackend {
   sim::ArmJoints motor_velocity_ = sim::ArmJoints::Zero();  // last commanded motor velocities
   sim::GripperCommand gripper_;
   // External wrenches (force, torque; world) per object for the next step() call.
-  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> wrenches_;
+  sim::ObjectWrenches wrenches_;
 
   // Contacts of the current step: ODE writes forces into the feedback records during the step.
   struct PendingContact {
@@ -613,13 +613,7 @@ void OdeBackend::set_object_pose(int i, const Pose& T) {
 void OdeBackend::apply_object_wrench(int i, const Eigen::Vector3d& force,
                                      const Eigen::Vector3d& torque) {
   object_body(i);  // range check
-  if (!force.allFinite() || !torque.allFinite())
-    throw InputError("apply_object_wrench: object " + std::to_string(i) +
-                     ": force and torque must be finite");
-  auto& w =
-      wrenches_.try_emplace(i, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).first->second;
-  w.first += force;
-  w.second += torque;
+  wrenches_.add(i, force, torque);
 }
 
 void OdeBackend::inject_nan_velocity(int i) {
@@ -831,7 +825,7 @@ void OdeBackend::step(double duration) {
   for (long k = 0; k < n; ++k) {
     apply_controls();
     // ODE clears accumulated forces after every step: the wrenches are added again each time.
-    for (const auto& [i, w] : wrenches_) {
+    for (const auto& [i, w] : wrenches_.by_object()) {
       const dBodyID body = bodies_[object_bodies_[i]].ode;  // at the COM (the object frame)
       dBodyAddForce(body, w.first.x(), w.first.y(), w.first.z());
       dBodyAddTorque(body, w.second.x(), w.second.y(), w.second.z());

@@ -665,7 +665,7 @@ class SimbodyBackend final : public sim::PhysicsBackend {
   std::array<double, 2> finger_start_{};  // finger positions when the gripper command was given
   double gripper_time_ = 0.0;             // time of the gripper command
   // External wrenches (force, torque; world) per object for the current step() call.
-  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> wrenches_;
+  sim::ObjectWrenches wrenches_;
 
   // The integrator's own counters (reset by some of its initialize() calls).
   SimbodyStatistics raw_statistics() const {
@@ -976,20 +976,14 @@ void SimbodyBackend::set_object_pose(int i, const Pose& T) {
 void SimbodyBackend::apply_object_wrench(int i, const Eigen::Vector3d& force,
                                          const Eigen::Vector3d& torque) {
   object_body(i);  // range check
-  if (!force.allFinite() || !torque.allFinite())
-    throw InputError("apply_object_wrench: object " + std::to_string(i) +
-                     ": force and torque must be finite");
-  auto& w =
-      wrenches_.try_emplace(i, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).first->second;
-  w.first += force;
-  w.second += torque;
+  wrenches_.add(i, force, torque);
   // The force is a discontinuity: CPodes' multistep history must not reach across it.
   restart(integ_->getState());
 }
 
 void SimbodyBackend::apply_wrenches(const SimTK::State& s,
                                     SimTK::Vector_<SimTK::SpatialVec>& body_forces) const {
-  for (const auto& [i, w] : wrenches_) {
+  for (const auto& [i, w] : wrenches_.by_object()) {
     // The object frame is its COM frame: the force acts at the body origin.
     objects_[i].applyForceToBodyPoint(s, SimTK::Vec3(0), to_vec3(w.first), body_forces);
     objects_[i].applyBodyTorque(s, to_vec3(w.second), body_forces);

@@ -10,6 +10,16 @@
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::sim {
+
+void ObjectWrenches::add(int i, const Eigen::Vector3d& force, const Eigen::Vector3d& torque) {
+  if (!force.allFinite() || !torque.allFinite())
+    throw InputError("apply_object_wrench: object " + std::to_string(i) +
+                     ": force and torque must be finite");
+  auto& w = by_object_.try_emplace(i, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).first->second;
+  w.first += force;
+  w.second += torque;
+}
+
 namespace {
 
 struct Registry {

@@ -7,8 +7,10 @@
 // form).
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -93,6 +95,23 @@ struct BackendSetup {
   double max_distance = 5.0;
   double max_speed = 20.0;
   double max_angular_speed = 300.0;
+};
+
+/// External wrenches on objects for the next PhysicsBackend::step() call (apply_object_wrench),
+/// summed per object. Shared by the engines so that checking and summing are the same in both.
+class ObjectWrenches {
+ public:
+  /// Adds (force, torque) on object i; InputError naming the object unless both are finite.
+  void add(int i, const Eigen::Vector3d& force, const Eigen::Vector3d& torque);
+  bool empty() const { return by_object_.empty(); }
+  void clear() { by_object_.clear(); }
+  /// (force, torque) per object index, in index order.
+  const std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>>& by_object() const {
+    return by_object_;
+  }
+
+ private:
+  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> by_object_;
 };
 
 /// A physics engine with a table (plane z = 0), the scene's objects and optionally a Panda with a
