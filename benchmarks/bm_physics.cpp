@@ -35,6 +35,17 @@ struct Fixture {
     backends::register_builtin_backends();
     scene = sim::load_scene(default_data_dir() + "/scenes/simple_three.json", catalog);
   }
+
+  // simple_three with the robot at "ready" and the configuration's physics.
+  sim::BackendSetup setup(const Config& config) const {
+    sim::BackendSetup s;
+    s.scene = &scene;
+    s.catalog = &catalog;
+    s.robot = &robot;
+    s.physics = config.physics;
+    s.initial_joints = robot.ready();
+    return s;
+  }
 };
 
 Fixture& fixture() {
@@ -57,12 +68,7 @@ void BM_GraspExecute(benchmark::State& state, const std::string& engine) {
   T_grasp.translation().z() += info.bbox_max.z() - 0.02;
   const Config config;
   const sim::GraspExecutor executor(f.robot, config.execution);
-  sim::BackendSetup setup;
-  setup.scene = &scene;
-  setup.catalog = &f.catalog;
-  setup.robot = &f.robot;
-  setup.physics = config.physics;
-  setup.initial_joints = f.robot.ready();
+  const sim::BackendSetup setup = f.setup(config);
   int successes = 0;
   double sim_time = 0.0;
   for (auto _ : state) {
@@ -106,13 +112,7 @@ void BM_SceneGenerate(benchmark::State& state, const std::string& engine, const 
 // part of a trial's setup that BM_GraspExecute leaves out.
 void BM_BackendConstruct(benchmark::State& state, const std::string& engine) {
   Fixture& f = fixture();
-  const Config config;
-  sim::BackendSetup setup;
-  setup.scene = &f.scene;
-  setup.catalog = &f.catalog;
-  setup.robot = &f.robot;
-  setup.physics = config.physics;
-  setup.initial_joints = f.robot.ready();
+  const sim::BackendSetup setup = f.setup(Config());
   for (auto _ : state) benchmark::DoNotOptimize(sim::make_backend(engine, setup));
 }
 

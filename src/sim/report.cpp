@@ -477,17 +477,19 @@ struct Frame {
   int left, top, width, height;  // plot area
 };
 
-Frame horizontal_frame(const Report& report, const std::string& title, int rows) {
+// One row per plotted group (plot_rows); the title says when groups were left out.
+Frame horizontal_frame(const Report& report, const std::string& title) {
+  const std::size_t rows = plot_rows(report);
   int label_w = 0;
-  for (std::size_t i = 0; i < plot_rows(report); ++i)
+  for (std::size_t i = 0; i < rows; ++i)
     label_w = std::max(label_w, text_width(plot_label(report, report.groups[i])));
   Frame f;
   f.left = label_w + 20;
   f.top = 50;
   f.width = 560;
-  f.height = std::max(rows, 1) * 34;
+  f.height = static_cast<int>(std::max<std::size_t>(rows, 1)) * 34;
   f.img = cv::Mat(f.top + f.height + 70, f.left + f.width + 110, CV_8UC3, kWhite);
-  put(f.img, title, {10, 28}, 0.6, kBlack, 1);
+  put(f.img, title + rows_note(report), {10, 28}, 0.6, kBlack, 1);
   return f;
 }
 
@@ -509,9 +511,8 @@ void write_png(const std::string& path, const cv::Mat& img) {
 }
 
 void plot_outcomes(const Report& report, const std::string& path) {
-  Frame f = horizontal_frame(
-      report, "Trial outcomes per policy (SR green, GFR orange, PE red, error purple, AR grey)" + rows_note(report),
-      static_cast<int>(plot_rows(report)));
+  Frame f = horizontal_frame(report,
+                             "Trial outcomes per policy (SR green, GFR orange, PE red, error purple, AR grey)");
   x_axis(f, 100.0, 10, "% of trials");
   for (std::size_t i = 0; i < plot_rows(report); ++i) {
     const ReportGroup& g = report.groups[i];
@@ -542,8 +543,7 @@ void plot_views(const Report& report, const std::string& path) {
   for (const auto& g : report.groups) max_v = std::max(max_v, g.views.mean + g.views.std);
   const double axis_max = std::ceil(max_v);
   const int ticks = static_cast<int>(std::min(axis_max, 15.0));
-  Frame f = horizontal_frame(report, "Views per trial (mean, whiskers: +- 1 std)" + rows_note(report),
-                             static_cast<int>(plot_rows(report)));
+  Frame f = horizontal_frame(report, "Views per trial (mean, whiskers: +- 1 std)");
   x_axis(f, axis_max, std::max(ticks, 1), "viewpoints");
   auto to_x = [&](double v) { return f.left + static_cast<int>(std::lround(f.width * v / axis_max)); };
   for (std::size_t i = 0; i < plot_rows(report); ++i) {
