@@ -559,8 +559,13 @@ TEST(ExperimentCli, KilledRunResumesWithoutLossOrDuplicates) {
     const fs::path log = dir / ("log" + std::to_string(round) + ".txt");
     const pid_t pid =
         spawn_cli({"experiment", "--config", spec.string(), "--out", out.string(), "--jobs", "2"}, log);
+    const auto start = std::chrono::steady_clock::now();
     if (!wait_for_lines(pid, file, before + 1)) break;  // it finished first
-    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(uniform(rng, 0.0, 1500.0))));
+    // Within half the time the first record took, so that the kill lands while trials are running.
+    const double first_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    std::this_thread::sleep_for(
+        std::chrono::milliseconds(static_cast<int>(uniform(rng, 0.0, 0.5 * first_ms))));
     ::kill(pid, SIGKILL);
     int status = 0;
     ::waitpid(pid, &status, 0);

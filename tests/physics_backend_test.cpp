@@ -116,10 +116,69 @@ TEST_P(PhysicsBackendTest, ContactForcesOfARestingBoxBalanceItsWeight) {
   auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251})));
   if (!b->capabilities().contact_forces) GTEST_SKIP() << "engine reports no contact forces";
   b->step(0.5);
+  // A sleeping box lists no table contact (contacts() doc): one awake step lists them again.
+  b->wake_objects();
+  b->step(0.002);  // one step
   const double f = sim::contact_force(b->contacts(), b->table_body(), b->object_body(0));
   EXPECT_NEAR(f, 0.3 * 9.81, 0.05 * 0.3 * 9.81);
   // Normals point from the table into the box.
   for (const auto& c : b->contacts()) EXPECT_GT(c.normal.z(), 0.99);
+}
+
+TEST_P(PhysicsBackendTest, RestingObjectSleepsAndStaysPut) {
+  auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251})));
+  if (!b->capabilities().sleeping) GTEST_SKIP() << "engine has no sleeping bodies";
+  b->step(0.5);
+  const Pose asleep = b->object_pose(0);
+  // Asleep: neither simulated nor in contact with anything listed.
+  EXPECT_TRUE(sim::touching(b->contacts(), b->object_body(0)).empty());
+  b->step(1.0);
+  EXPECT_EQ(b->object_pose(0).matrix(), asleep.matrix());
+  // Awake again, it still rests where it slept.
+  b->wake_objects();
+  b->step(0.2);
+  EXPECT_LT(translation_distance(b->object_pose(0), asleep), 1e-4);
+  EXPECT_FALSE(sim::touching(b->contacts(), b->object_body(0)).empty());
+}
+
+TEST_P(PhysicsBackendTest, PushingASleepingObjectWakesIt) {
+  auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251})));
+  b->step(0.5);
+  const double x0 = b->object_pose(0).translation().x();
+  for (int k = 0; k < 20; ++k) {
+    b->apply_object_wrench(0, Eigen::Vector3d(10.0, 0.0, 0.0), Eigen::Vector3d::Zero());
+    b->step(0.01);
+  }
+  EXPECT_GT(b->object_pose(0).translation().x() - x0, 0.01);
+}
+
+TEST_P(PhysicsBackendTest, AnAwakeObjectWakesTheSleepingOneItHits) {
+  sim::Scene scene = test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251}));
+  scene.objects.push_back({"box5", test::make_pose({0.5, 0.3, 0.0251})});
+  auto b = make(scene);
+  if (!b->capabilities().sleeping) GTEST_SKIP() << "engine has no sleeping bodies";
+  b->step(0.5);
+  const Pose a0 = b->object_pose(0);
+  // The second box, moved (and so woken) against the first one's side with 5 mm overlap: the contact
+  // must push the sleeping box too.
+  b->set_object_pose(1, test::make_pose({0.545, 0.0, 0.0251}));
+  b->step(0.3);
+  EXPECT_LT(b->object_pose(0).translation().x(), a0.translation().x() - 1e-3);
+  EXPECT_GT(b->object_pose(1).translation().x(), 0.545 + 1e-3);
+}
+
+TEST_P(PhysicsBackendTest, SleepingCanBeSwitchedOff) {
+  PhysicsConfig physics;
+  physics.sleep_speed = 0.0;
+  scene_ = test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251}));
+  sim::BackendSetup setup;
+  setup.scene = &scene_;
+  setup.catalog = catalog_;
+  setup.physics = physics;
+  auto b = sim::make_backend(GetParam(), setup);
+  EXPECT_FALSE(b->capabilities().sleeping);
+  b->step(1.0);
+  EXPECT_FALSE(sim::touching(b->contacts(), b->object_body(0)).empty());
 }
 
 TEST_P(PhysicsBackendTest, RobotLinkFramesMatchForwardKinematics) {
@@ -225,9 +284,10 @@ TEST_P(PhysicsBackendTest, JointLimitsAreNeverExceeded) {
   }
   // Every commanded joint ends at its limit.
   const ArmJoints q = b->joint_positions();
-  EXPECT_NEAR(q[0], model_->limits().upper[0], 5e-3);
-  EXPECT_NEAR(q[3], model_->limits().lower[3], 5e-3);
-  EXPECT_NEAR(q[6], model_->limits().upper[6], 5e-3);
+  // Within 1 cm-rad: a velocity motor pushing into ODE's joint stop chatters by a few mrad.
+  EXPECT_NEAR(q[0], model_->limits().upper[0], 1e-2);
+  EXPECT_NEAR(q[3], model_->limits().lower[3], 1e-2);
+  EXPECT_NEAR(q[6], model_->limits().upper[6], 1e-2);
   ArmJoints beyond = q0;
   beyond[0] = model_->limits().lower[0] - 1.0;
   beyond[3] = model_->limits().upper[3] + 1.0;

@@ -193,6 +193,7 @@ class OdeBackend final : public sim::PhysicsBackend {
     c.contact_forces = true;
     c.rolling_friction = true;
     c.mesh_mesh_contact = true;
+    c.sleeping = cfg_.sleep_speed > 0.0;
     c.integrator =
         "ODE QuickStep, " + std::to_string(kQuickStepIterations) + " iterations, fixed step";
     return c;
@@ -248,6 +249,7 @@ class OdeBackend final : public sim::PhysicsBackend {
                            const Eigen::Vector3d& torque) override;
   void inject_nan_velocity(int i) override;
   const std::vector<sim::Contact>& contacts() const override { return contacts_; }
+  void wake_objects() override;
 
  private:
   BodyHandle add_body(BodyKind kind, const std::string& name, int index, dBodyID ode,
@@ -270,6 +272,7 @@ class OdeBackend final : public sim::PhysicsBackend {
   void apply_controls();
   void collide();
   static void near_callback(void* data, dGeomID o1, dGeomID o2);
+  void enable_sleeping(dBodyID b);
   void on_near(dGeomID o1, dGeomID o2);
   void harvest_contacts();
   void check_health();
@@ -420,6 +423,7 @@ void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& cat
     if (!info.com.isZero()) set_geom_offset(g, translation(-info.com));
     add_geom(g, h, kObjectBit, kTableBit | kObjectBit | kRobotBit);
     object_bodies_.push_back(h);
+    enable_sleeping(b);
   }
 }
 
@@ -554,6 +558,23 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
   place_robot(setup.initial_joints, 0.5 * gripper_.width);
 }
 
+// ODE's auto-disable, per object body: idle while slower than both thresholds for the given number
+// of consecutive steps (instantaneous velocity, no averaging). A disabled body is woken by ODE itself
+// when a contact joint ties it to an awake body's island.
+void OdeBackend::enable_sleeping(dBodyID b) {
+  if (!(cfg_.sleep_speed > 0.0)) return;
+  dBodySetAutoDisableFlag(b, 1);
+  dBodySetAutoDisableLinearThreshold(b, cfg_.sleep_speed);
+  dBodySetAutoDisableAngularThreshold(b, cfg_.sleep_angular_speed);
+  dBodySetAutoDisableSteps(b, std::max(1, static_cast<int>(std::lround(cfg_.sleep_time / dt_))));
+  dBodySetAutoDisableTime(b, 0);
+  dBodySetAutoDisableAverageSamplesCount(b, 1);
+}
+
+void OdeBackend::wake_objects() {
+  for (BodyHandle h : object_bodies_) dBodyEnable(bodies_[h].ode);
+}
+
 void OdeBackend::place_robot(const sim::ArmJoints& q, double finger_opening) {
   const robot::RobotDescription& d = model_->description();
   const std::array<Pose, 8> frames = model_->link_poses(q);
@@ -608,6 +629,7 @@ void OdeBackend::set_object_pose(int i, const Pose& T) {
   set_ode_body_pose(b.ode, T * b.T_com_frame.inverse());
   dBodySetLinearVel(b.ode, 0, 0, 0);
   dBodySetAngularVel(b.ode, 0, 0, 0);
+  dBodyEnable(b.ode);
 }
 
 void OdeBackend::apply_object_wrench(int i, const Eigen::Vector3d& force,
@@ -718,6 +740,10 @@ void OdeBackend::on_near(dGeomID o1, dGeomID o2) {
   BodyHandle h1 = geom_owner_.at(o1);
   BodyHandle h2 = geom_owner_.at(o2);
   if (h1 == h2) return;
+  // Nothing awake in the pair (sleeping objects, the static table): ODE would not simulate its
+  // contact joints, so they are not made either.
+  const dBodyID ob1 = bodies_[h1].ode, ob2 = bodies_[h2].ode;
+  if (!(ob1 && dBodyIsEnabled(ob1)) && !(ob2 && dBodyIsEnabled(ob2))) return;
   // Keep the static table second so that feedback f1 always refers to a real body.
   if (h1 == table_) {
     std::swap(o1, o2);
@@ -827,6 +853,7 @@ void OdeBackend::step(double duration) {
     // ODE clears accumulated forces after every step: the wrenches are added again each time.
     for (const auto& [i, w] : wrenches_.by_object()) {
       const dBodyID body = bodies_[object_bodies_[i]].ode;  // at the COM (the object frame)
+      dBodyEnable(body);  // ODE ignores forces on a sleeping body
       dBodyAddForce(body, w.first.x(), w.first.y(), w.first.z());
       dBodyAddTorque(body, w.second.x(), w.second.y(), w.second.z());
     }

@@ -583,6 +583,8 @@ class SimbodyBackend final : public sim::PhysicsBackend {
                            const Eigen::Vector3d& torque) override;
   void inject_nan_velocity(int i) override;
   const std::vector<sim::Contact>& contacts() const override;
+  // Simbody has no sleeping bodies: every object is always integrated.
+  void wake_objects() override {}
 
   SimbodyStatistics statistics() const {
     SimbodyStatistics st = raw_statistics();

@@ -75,3 +75,6 @@ physics:
   contact_erp: 0.2
   contact_cfm: 0.0001
   settle_time: 2.0
+  sleep_speed: 0.005            # resting objects sleep (ODE auto-disable) below this speed (m/s; 0 = never)
+  sleep_angular_speed: 0.05     # ... and this angular speed (rad/s)
+  sleep_time: 0.2               # ... for this long (s)

@@ -85,6 +85,9 @@ void visit_fields(Config& c, Visitor&& v) {
   v.real("physics", "contact_erp", c.physics.contact_erp, 0.0, 1.0);
   v.real("physics", "contact_cfm", c.physics.contact_cfm, 0.0, 1.0);
   v.real("physics", "settle_time", c.physics.settle_time, 0.0, 100.0);
+  v.real("physics", "sleep_speed", c.physics.sleep_speed, 0.0, 0.1);
+  v.real("physics", "sleep_angular_speed", c.physics.sleep_angular_speed, 0.0, 1.0);
+  v.real("physics", "sleep_time", c.physics.sleep_time, 0.0, 10.0);
 }
 
 std::string key_of(const char* section, const char* name) {

@@ -231,6 +231,9 @@ GeneratedScene SceneGenerator::generate(std::uint64_t seed) const {
       continue;
     }
     const double settle_time = backend->time();
+    // Resting objects may sleep, and a sleeping pair lists no contact: one awake step lists them all.
+    backend->wake_objects();
+    backend->step(config_.physics.time_step);
 
     // Keep the objects that stayed in W; one that left must not lean on the others.
     Scene settled = scene;

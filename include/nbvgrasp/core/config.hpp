@@ -91,6 +91,11 @@ struct PhysicsConfig {
   double contact_erp = 0.2;
   double contact_cfm = 1e-4;
   double settle_time = 2.0;          ///< max simulated time to let a scene come to rest (s)
+  /// Resting objects sleep (ODE auto-disable): an object slower than both speeds for sleep_time is
+  /// left out of the solver until something awake touches it. 0 speed = never sleep.
+  double sleep_speed = 0.005;         ///< m/s
+  double sleep_angular_speed = 0.05;  ///< rad/s
+  double sleep_time = 0.2;            ///< s
 };
 
 /// Every parameter of a trial. Defaults are the paper's Table 1 plus DESIGN.md's; data/configs/paper.yaml

@@ -67,6 +67,7 @@ struct Capabilities {
   bool contact_forces = false;     ///< Contact::normal_force is measured
   bool rolling_friction = false;   ///< physics.rolling_friction has an effect
   bool mesh_mesh_contact = false;  ///< object-object contact between triangle meshes
+  bool sleeping = false;           ///< resting objects sleep (physics.sleep_*); see contacts()
   std::string integrator;          ///< e.g. "ODE QuickStep, 50 iterations"
 };
 
@@ -185,8 +186,14 @@ class PhysicsBackend {
   virtual void inject_nan_velocity(int object_index) = 0;
 
   // ---- contacts ----
-  /// Contact points of the last internal step (empty before the first step).
+  /// Contact points of the last internal step (empty before the first step). With
+  /// Capabilities::sleeping, a pair with no awake body in it (two sleeping objects, a sleeping
+  /// object and the table) is neither simulated nor listed; call wake_objects() and step once to
+  /// list every contact.
   virtual const std::vector<Contact>& contacts() const = 0;
+  /// Wakes every sleeping object (no effect on an engine without Capabilities::sleeping). Moving an
+  /// object (set_object_pose) or pushing it (apply_object_wrench) wakes it too.
+  virtual void wake_objects() = 0;
 };
 
 /// Sum of the normal forces between two bodies in the last step (order does not matter).
