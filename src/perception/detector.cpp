@@ -32,8 +32,8 @@ std::map<std::string, DetectorFactory>& registry() {
   return r;
 }
 
-// Instance image checks shared by the simulation detectors.
-std::vector<std::size_t> checked_counts(const Observation& obs, const std::string& who) {
+// Instance image checks shared by the simulation detectors; returns the largest label.
+std::uint16_t checked_max_label(const Observation& obs, const std::string& who) {
   if (obs.instance.empty())
     throw InputError(who +
                      " detector: the observation has no instance image (it needs simulation ground "
@@ -43,24 +43,28 @@ std::vector<std::size_t> checked_counts(const Observation& obs, const std::strin
     throw InputError(who + " detector: instance image is " + std::to_string(obs.instance.width) +
                      "x" + std::to_string(obs.instance.height) + " but the depth image is " +
                      std::to_string(obs.depth.width) + "x" + std::to_string(obs.depth.height));
-  std::vector<std::size_t> counts = instance_pixel_counts(obs.instance);
-  for (std::size_t label = kFirstObjectLabel; label < counts.size(); ++label)
-    if (counts[label] > 0 && label >= obs.instance_classes.size())
-      throw InputError(who + " detector: instance label " + std::to_string(label) +
-                       " has no entry in instance_classes (size " +
-                       std::to_string(obs.instance_classes.size()) + ")");
-  return counts;
+  std::uint16_t top = 0;
+  for (std::uint16_t l : obs.instance.data) top = std::max(top, l);
+  if (top >= kFirstObjectLabel && top >= obs.instance_classes.size())
+    throw InputError(who + " detector: instance label " + std::to_string(top) +
+                     " has no entry in instance_classes (size " +
+                     std::to_string(obs.instance_classes.size()) + ")");
+  return top;
 }
 
-/// Ground truth: every visible object of the prompted class, confidence 1.
+/// Ground truth: every visible object of the prompted class, confidence 1. Only the prompted
+/// class's labels are looked at: one pass per such instance, no histogram of the whole image.
 class OracleDetector : public Detector {
  public:
   std::vector<Detection> detect(const Observation& obs, const std::string& prompt) override {
-    const std::vector<std::size_t> counts = checked_counts(obs, "oracle");
+    const std::uint16_t top = checked_max_label(obs, "oracle");
     std::vector<Detection> out;
-    for (std::size_t label = kFirstObjectLabel; label < counts.size(); ++label) {
-      if (counts[label] == 0 || obs.instance_classes[label] != prompt) continue;
-      out.push_back({prompt, 1.0, instance_mask(obs.instance, static_cast<std::uint16_t>(label))});
+    for (std::uint16_t label = kFirstObjectLabel; label <= top; ++label) {
+      if (obs.instance_classes[label] != prompt) continue;
+      if (std::find(obs.instance.data.begin(), obs.instance.data.end(), label) == obs.instance.data.end())
+        continue;
+      Mask mask = instance_mask(obs.instance, label);
+      out.push_back({prompt, 1.0, std::move(mask)});
     }
     return out;
   }
@@ -91,7 +95,8 @@ class NoisyDetector : public Detector {
   }
 
   std::vector<Detection> detect(const Observation& obs, const std::string& prompt) override {
-    const std::vector<std::size_t> counts = checked_counts(obs, "noisy");
+    checked_max_label(obs, "noisy");
+    const std::vector<std::size_t> counts = instance_pixel_counts(obs.instance);
     std::vector<Detection> out;
     for (std::size_t label = kFirstObjectLabel; label < counts.size(); ++label) {
       const std::size_t visible = counts[label];
@@ -194,18 +199,40 @@ Mask read_mask_png(const std::string& file, const std::string& where, int width,
 }  // namespace
 
 std::vector<std::size_t> instance_pixel_counts(const InstanceImage& instance) {
-  std::vector<std::size_t> counts;
-  for (std::uint16_t l : instance.data) {
-    if (l >= counts.size()) counts.resize(static_cast<std::size_t>(l) + 1, 0);
-    ++counts[l];
+  const std::vector<std::uint16_t>& data = instance.data;
+  if (data.empty()) return {};
+  // The largest label first (a vectorisable pass), then four interleaved histograms: one counter
+  // per pixel in a run of equal labels would wait on the previous increment's store.
+  std::uint16_t top = 0;
+  for (std::uint16_t l : data) top = std::max(top, l);
+  const std::size_t n = static_cast<std::size_t>(top) + 1;
+  std::vector<std::uint32_t> h(4 * n, 0);
+  std::uint32_t* h0 = h.data();
+  std::uint32_t* h1 = h0 + n;
+  std::uint32_t* h2 = h1 + n;
+  std::uint32_t* h3 = h2 + n;
+  const std::size_t size = data.size(), quads = size / 4 * 4;
+  for (std::size_t i = 0; i < quads; i += 4) {
+    ++h0[data[i]];
+    ++h1[data[i + 1]];
+    ++h2[data[i + 2]];
+    ++h3[data[i + 3]];
   }
+  for (std::size_t i = quads; i < size; ++i) ++h0[data[i]];
+  std::vector<std::size_t> counts(n);
+  for (std::size_t l = 0; l < n; ++l)
+    counts[l] = static_cast<std::size_t>(h0[l]) + h1[l] + h2[l] + h3[l];
   return counts;
 }
 
 Mask instance_mask(const InstanceImage& instance, std::uint16_t label) {
   Mask m(instance.width, instance.height, 0);
-  for (std::size_t i = 0; i < instance.data.size(); ++i)
-    m.data[i] = instance.data[i] == label ? 1 : 0;
+  // Raw pointers: a store through uint8_t may alias anything, so indexing the vectors would reload
+  // their data pointers after every byte and keep the loop scalar.
+  const std::uint16_t* __restrict in = instance.data.data();
+  std::uint8_t* __restrict out = m.data.data();
+  const std::size_t n = instance.data.size();
+  for (std::size_t i = 0; i < n; ++i) out[i] = in[i] == label ? 1 : 0;
   return m;
 }
 

@@ -370,7 +370,13 @@ class TrialRunner {
     obs.depth = std::move(frame.depth);
     obs.rgb = std::move(frame.rgb);
     obs.instance = std::move(frame.instance);
-    obs.instance_classes = instance_classes_;
+    // The class names are lent to the observation, not copied, and handed back on every exit.
+    struct ClassesLoan {
+      std::vector<std::string>& owner;
+      std::vector<std::string>& borrower;
+      ~ClassesLoan() { owner.swap(borrower); }
+    } loan{instance_classes_, obs.instance_classes};
+    obs.instance_classes.swap(instance_classes_);
     obs.intrinsics = frame.intrinsics;
     obs.T_world_camera = T_believed;
     const std::vector<perception::Detection> detections = detector_->detect(obs, scene_.target_class);
