@@ -12,6 +12,7 @@
 
 #include "../tests/test_shapes.hpp"
 #include "nbvgrasp/backends/register_backends.hpp"
+#include "nbvgrasp/backends/simbody_backend.hpp"
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
@@ -81,6 +82,7 @@ void BM_GraspExecute(benchmark::State& state, const std::string& engine, bool ca
   const Config config;
   const sim::GraspExecutor executor(f.robot, config.execution);
   int successes = 0;
+  double steps = 0.0, realizations = 0.0, sim_time = 0.0;
   for (auto _ : state) {
     sim::BackendSetup setup;
     setup.scene = &scene;
@@ -91,10 +93,23 @@ void BM_GraspExecute(benchmark::State& state, const std::string& engine, bool ca
     auto backend = sim::make_backend(engine, setup);
     const sim::GraspOutcome out = executor.execute(*backend, top_down(p, can), width, target);
     successes += out.success() ? 1 : 0;
+    sim_time += backend->time();
+    if (engine == "simbody") {
+      const backends::SimbodyStatistics st = backends::simbody_statistics(*backend);
+      steps += static_cast<double>(st.steps_taken);
+      realizations += static_cast<double>(st.realizations);
+    }
     benchmark::DoNotOptimize(out);
   }
   state.counters["success_rate"] =
       benchmark::Counter(successes, benchmark::Counter::kAvgIterations);
+  state.counters["sim_time_s"] = benchmark::Counter(sim_time, benchmark::Counter::kAvgIterations);
+  if (engine == "simbody") {
+    // Integrator work: CPodes steps and force evaluations (each one tracks every contact pair).
+    state.counters["steps"] = benchmark::Counter(steps, benchmark::Counter::kAvgIterations);
+    state.counters["realizations"] =
+        benchmark::Counter(realizations, benchmark::Counter::kAvgIterations);
+  }
 }
 
 BENCHMARK_CAPTURE(BM_GraspExecute, simbody / box, std::string("simbody"), false)

@@ -64,7 +64,8 @@ class SimbodyContactTest : public ::testing::Test {
     delete model_;
   }
   std::unique_ptr<sim::PhysicsBackend> make(const sim::Scene& scene, bool robot = false,
-                                            double gripper_width = 0.08) {
+                                            double gripper_width = 0.08,
+                                            const backends::SimbodyOptions& options = {}) {
     scene_ = scene;
     sim::BackendSetup setup;
     setup.scene = &scene_;
@@ -72,7 +73,7 @@ class SimbodyContactTest : public ::testing::Test {
     setup.robot = robot ? model_ : nullptr;
     setup.initial_joints = model_->ready();
     setup.initial_gripper_width = gripper_width;
-    return backends::make_simbody_backend(setup);
+    return backends::make_simbody_backend(setup, options);
   }
   static ObjectCatalog* catalog_;
   static robot::PandaModel* model_;
@@ -103,6 +104,33 @@ TEST_F(SimbodyContactTest, YcbMeshOnTheTableGeneratesItsWeight) {
   b->step(0.5);
   const double f = sim::contact_force(b->contacts(), b->table_body(), b->object_body(0));
   EXPECT_NEAR(f, info.mass * 9.81, 0.05 * info.mass * 9.81);
+}
+
+TEST_F(SimbodyContactTest, FlatHalfSpaceTrackerGivesTheSameTrajectoryAsSimbodys) {
+  // Two YCB meshes dropped tilted, so that they land on edges, tip and come to rest: every step's
+  // face set reaches the forces, so equal trajectories mean equal contact sets.
+  const auto tilted = [](const Eigen::Vector3d& p, double yaw, const Eigen::Vector3d& axis,
+                          double angle) {
+    Pose T = test::make_pose(p, yaw);
+    T.linear() = T.linear() * Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+    return T;
+  };
+  sim::Scene s = test::one_object_scene(
+      "005_tomato_soup_can", tilted({0.5, 0.0, 0.08}, 0.4, Eigen::Vector3d::UnitX(), 0.7));
+  s.objects.push_back(
+      {"006_mustard_bottle", tilted({0.5, 0.2, 0.12}, -0.3, Eigen::Vector3d::UnitY(), 0.9)});
+  backends::SimbodyOptions own;
+  own.flat_half_space_tracker = false;
+  auto flat = make(s);
+  auto reference = make(s, false, 0.08, own);
+  for (int k = 0; k < 40; ++k) {
+    flat->step(0.02);
+    reference->step(0.02);
+    for (int i = 0; i < 2; ++i)
+      ASSERT_EQ(flat->object_pose(i).matrix(), reference->object_pose(i).matrix())
+          << "object " << i << " at t = " << flat->time();
+  }
+  EXPECT_FALSE(sim::touching(flat->contacts(), flat->table_body()).empty());
 }
 
 TEST_F(SimbodyContactTest, ObjectOnAnObjectGeneratesItsWeight) {

@@ -41,6 +41,9 @@ struct SimbodyOptions {
   /// Mesh-mesh contacts use a tracker that visits only the contact region (docs/ENGINES.md); false
   /// restores Simbody's own, which classifies every face of both meshes on every evaluation.
   bool local_mesh_tracker = true;
+  /// Half-space-mesh contacts use a tracker on flat vertex arrays with a bounding-sphere early-out;
+  /// false restores Simbody's OBB-tree descent (same faces, slower).
+  bool flat_half_space_tracker = true;
   /// Mesh contacts use nbvgrasp's elastic-foundation force with friction mu v / sqrt(v^2 + v_t^2)
   /// (docs/ENGINES.md); false restores Simbody's ElasticFoundation generator and its Stribeck
   /// curve.
