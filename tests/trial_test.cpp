@@ -125,6 +125,29 @@ TEST(Trial, NoCandidateViewIsVisitedTwice) {
     }
 }
 
+TEST(Trial, EveryPlannedViewIsReachedEvenWhenTheArcCannotBeTracked) {
+  // From the initial view (the arm folded, shoulder joint at its limit) several hemisphere arcs
+  // cannot be tracked; those moves finish in joint space, and every view is reached.
+  Config c = config("ode", "random");
+  c.planner.max_views = 8;
+  c.grasp.stability_window = 15;  // never ready: the trial uses its whole budget
+  TrialOptions o;
+  o.seed = 3;
+  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o);
+  ASSERT_EQ(r.views, 8);
+  int joint_moves = 0;
+  for (std::size_t i = 1; i < r.view_records.size(); ++i) {
+    const ViewRecord& v = r.view_records[i];
+    EXPECT_LT(translation_distance(v.T_world_camera_reached, v.T_world_camera_planned), 0.005)
+        << "view " << v.view << " (" << v.motion_mode << ")";
+    EXPECT_LT(rotation_distance(v.T_world_camera_reached, v.T_world_camera_planned), deg_to_rad(2.0))
+        << "view " << v.view;
+    EXPECT_TRUE(v.motion_mode == "cartesian" || v.motion_mode == "joint") << v.motion_mode;
+    joint_moves += v.motion_mode == "joint" ? 1 : 0;
+  }
+  EXPECT_GE(joint_moves, 1) << "this scene and seed exercise the fallback";
+}
+
 TEST(Trial, SameInputsGiveTheSameRecordExceptTiming) {
   Config c = config("ode", "random");
   c.planner.max_views = 3;

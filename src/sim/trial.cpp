@@ -61,6 +61,15 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr int kOcclusionSamples = 1000;      // as SceneGeneratorOptions::occlusion_samples
 constexpr int kMaxReachabilityChecks = 16;   // valid grasps IK-checked per view, best first
+// Exploration motion (move_to): the arc is given up when the camera is this far behind it (m)...
+constexpr double kMaxTrackingError = 0.03;
+// ... and the joint-space fallback keeps its goal this far inside the joint limits (rad) where it can,
+constexpr double kFallbackLimitMargin = 0.1;
+// measures the camera path at this many points, caps joint speeds at this (rad/s), and tracks its
+// reference with this gain (1/s).
+constexpr int kFallbackPathSamples = 20;
+constexpr double kFallbackJointSpeed = 0.5;
+constexpr double kJointTrackingGain = 10.0;
 
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
@@ -296,7 +305,10 @@ class TrialRunner {
   }
 
   // Drives the camera along the view hemisphere to `target` with the Cartesian velocity controller,
-  // fusing frames at the configured rate. The path is planned from the believed camera pose.
+  // fusing frames at the configured rate. The path is planned from the believed camera pose. When the
+  // arc cannot be tracked (the camera falls more than kMaxTrackingError behind the reference, e.g.
+  // a joint pinned at its limit), the rest of the move runs in joint space to an IK solution of the
+  // target, at a pace that keeps the camera near the configured linear speed.
   void move_to(const Pose& target, ViewRecord* record) {
     const Eigen::Vector3d center = config_.workspace.center();
     const Pose start = believed_.forward(backend_->joint_positions(), robot::Frame::kCamera);
@@ -314,27 +326,80 @@ class TrialRunner {
     double t = 0.0;
     double next_frame = frame_period;
     const double t0 = backend_->time();
+    record->motion_mode = "cartesian";
+    bool arrived = false;
     while (true) {
       const double fraction = duration > 0 ? std::min(t / duration, 1.0) : 1.0;
       const Pose reference = arc.at_fraction(fraction);
       const robot::Twist ff = fraction < 1.0 ? arc.velocity(fraction * arc.length(), speed) : robot::Twist::Zero();
       const robot::Joints q = backend_->joint_positions();
+      const Pose now = believed_.forward(q, robot::Frame::kCamera);
+      if (translation_distance(now, reference) > kMaxTrackingError) break;  // lost the arc
       backend_->command_joint_velocities(controller.joint_velocities(q, reference, dt, ff));
-      backend_->step(dt);
-      t += dt;
-      if (frame_period > 0 && t + 1e-9 >= next_frame && fraction < 1.0) {
-        integrate_frame(record, nullptr);
-        next_frame += frame_period;
-      }
+      step_and_fuse(dt, &t, &next_frame, frame_period, fraction < 1.0, record);
       if (fraction >= 1.0) {
-        const Pose now = believed_.forward(backend_->joint_positions(), robot::Frame::kCamera);
-        if (translation_distance(now, target) < 0.002 && rotation_distance(now, target) < deg_to_rad(1.0)) break;
-        if (t > duration + 3.0) break;  // arrived as well as the arm can; the record keeps the reached pose
+        const Pose reached = believed_.forward(backend_->joint_positions(), robot::Frame::kCamera);
+        if (translation_distance(reached, target) < 0.002 && rotation_distance(reached, target) < deg_to_rad(1.0)) {
+          arrived = true;
+          break;
+        }
+        if (t > duration + 3.0) break;  // arrived as well as the arm can
       }
+    }
+    if (!arrived) {
+      const Pose reached = believed_.forward(backend_->joint_positions(), robot::Frame::kCamera);
+      if (translation_distance(reached, target) >= 0.002 || rotation_distance(reached, target) >= deg_to_rad(1.0))
+        move_in_joint_space(target, record, &t, &next_frame, frame_period);
     }
     backend_->command_joint_positions(backend_->joint_positions());
     record->motion_time = backend_->time() - t0;
     result_.robot_time += record->motion_time;
+  }
+
+  // The fallback of move_to: a straight line in joint space to an IK solution of `target` (kept
+  // away from the joint limits where one exists), timed so that the camera's path, measured along the
+  // line, runs at the configured linear speed and no joint exceeds kFallbackJointSpeed.
+  void move_in_joint_space(const Pose& target, ViewRecord* record, double* t, double* next_frame,
+                           double frame_period) {
+    const robot::Joints q0 = backend_->joint_positions();
+    robot::IkOptions o;
+    o.limit_margin = kFallbackLimitMargin;
+    std::optional<robot::Joints> goal = believed_.solve_ik(target, robot::Frame::kCamera, q0, o);
+    if (!goal) goal = believed_.solve_ik(target, robot::Frame::kCamera, q0);
+    if (!goal) return;  // the record keeps the reached pose
+    record->motion_mode = "joint";
+    double length = 0.0;
+    Eigen::Vector3d prev = believed_.forward(q0, robot::Frame::kCamera).translation();
+    for (int k = 1; k <= kFallbackPathSamples; ++k) {
+      const robot::Joints qk = q0 + (*goal - q0) * (static_cast<double>(k) / kFallbackPathSamples);
+      const Eigen::Vector3d p = believed_.forward(qk, robot::Frame::kCamera).translation();
+      length += (p - prev).norm();
+      prev = p;
+    }
+    const double duration = std::max({length / config_.motion.linear_velocity,
+                                      (*goal - q0).cwiseAbs().maxCoeff() / kFallbackJointSpeed, options_.control_period});
+    const double dt = options_.control_period;
+    double s = 0.0;
+    while (s < duration + 2.0) {
+      const double f = std::min(s / duration, 1.0);
+      const robot::Joints q_ref = q0 + (*goal - q0) * f;
+      const robot::Joints ff = f < 1.0 ? robot::Joints((*goal - q0) / duration) : robot::Joints::Zero();
+      const robot::Joints q = backend_->joint_positions();
+      backend_->command_joint_velocities(ff + kJointTrackingGain * (q_ref - q));
+      step_and_fuse(dt, t, next_frame, frame_period, f < 1.0, record);
+      s += dt;
+      if (f >= 1.0 && (backend_->joint_positions() - *goal).cwiseAbs().maxCoeff() < 1e-3) break;
+    }
+  }
+
+  void step_and_fuse(double dt, double* t, double* next_frame, double frame_period, bool moving,
+                     ViewRecord* record) {
+    backend_->step(dt);
+    *t += dt;
+    if (frame_period > 0 && *t + 1e-9 >= *next_frame && moving) {
+      integrate_frame(record, nullptr);
+      *next_frame += frame_period;
+    }
   }
 
   // The arrival frame of a view: integrated like the others, then kept for the record.
@@ -560,6 +625,7 @@ std::string trial_result_to_json(const TrialResult& r) {
     jv["camera_reached"] = pose_json(v.T_world_camera_reached);
     jv["frames"] = v.frames_integrated;
     jv["motion_time"] = v.motion_time;
+    jv["motion_mode"] = v.motion_mode;
     jv["detections"] = v.detections;
     jv["semantic_voxels"] = v.semantic_voxels;
     jv["b_t"] = box_json(v.b_t);

@@ -41,6 +41,10 @@ struct ViewRecord {
   Pose T_world_camera_reached = Pose::Identity();  ///< the engine's camera pose on arrival
   int frames_integrated = 0;          ///< frames fused on the way here plus the arrival frame
   double motion_time = 0.0;           ///< simulated robot time of the motion to this view (s)
+  /// How the arm got here: "cartesian" (the velocity controller along the hemisphere arc), or
+  /// "joint" (the arc could not be tracked, e.g. a joint at its limit: joint-space move to the view's
+  /// IK solution from where tracking was lost), "" for the first view.
+  std::string motion_mode;
   int detections = 0;                 ///< target detections in the arrival frame (any confidence)
   std::size_t semantic_voxels = 0;    ///< |S_t| of the target class after this view
   VoxelBox b_t;                       ///< B_t of the target class after this view
