@@ -133,6 +133,36 @@ TEST_F(SimbodyContactTest, FlatHalfSpaceTrackerGivesTheSameTrajectoryAsSimbodys)
   EXPECT_FALSE(sim::touching(flat->contacts(), flat->table_body()).empty());
 }
 
+TEST_F(SimbodyContactTest, FlatMeshTreesGiveTheSameTrajectoryAsSimbodysObbTrees) {
+  // A YCB can dropped tilted onto a YCB box lying on the table: mesh-mesh contact while it bounces
+  // and settles. Equal poses at every step mean equal face sets from both tree descents.
+  sim::Scene s = test::one_object_scene("003_cracker_box", test::make_pose({0.5, 0.0, 0.0}));
+  Pose flat_box = test::make_pose({0.5, 0.0, 0.0});
+  flat_box.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const ObjectInfo& box = catalog_->get("003_cracker_box");
+  flat_box.translation().z() = 0.0005 + 0.5 * (box.bbox_max.y() - box.bbox_min.y());
+  s.objects[0].T_world_object = flat_box;
+  // About 1 cm above the box top: the tilted can's lowest point is ~6 cm below its centre.
+  const double box_top = 2.0 * flat_box.translation().z();
+  Pose can = test::make_pose({0.52, 0.01, box_top + 0.07}, 0.3);
+  can.linear() = can.linear() * Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  s.objects.push_back({"005_tomato_soup_can", can});
+  backends::SimbodyOptions obb;
+  obb.flat_mesh_trees = false;
+  auto flat = make(s);
+  auto reference = make(s, false, 0.08, obb);
+  bool touched = false;
+  for (int k = 0; k < 12; ++k) {
+    flat->step(0.02);
+    reference->step(0.02);
+    for (int i = 0; i < 2; ++i)
+      ASSERT_EQ(flat->object_pose(i).matrix(), reference->object_pose(i).matrix())
+          << "object " << i << " at t = " << flat->time();
+    touched = touched || sim::in_contact(flat->contacts(), flat->object_body(0), flat->object_body(1));
+  }
+  EXPECT_TRUE(touched) << "the can never reached the box";
+}
+
 TEST_F(SimbodyContactTest, ObjectOnAnObjectGeneratesItsWeight) {
   sim::Scene s = test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.0251}));
   s.objects.push_back({"box5_light", test::make_pose({0.5, 0.0, 0.0752}, 0.3)});

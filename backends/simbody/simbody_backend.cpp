@@ -348,7 +348,8 @@ class FlatHalfSpaceMeshTracker : public SimTK::ContactTracker {
 class LocalMeshMeshTracker : public SimTK::ContactTracker {
  public:
   using Mesh = SimTK::ContactGeometry::TriangleMesh;
-  LocalMeshMeshTracker() : ContactTracker(Mesh::classTypeId(), Mesh::classTypeId()) {}
+  explicit LocalMeshMeshTracker(bool flat_trees)
+      : ContactTracker(Mesh::classTypeId(), Mesh::classTypeId()), flat_trees_(flat_trees) {}
 
   bool trackContact(const SimTK::Contact& prior, const SimTK::Transform& X_GM1,
                     const SimTK::ContactGeometry& geo1, const SimTK::Transform& X_GM2,
@@ -360,8 +361,11 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     const Mesh& mesh2 = Mesh::getAs(geo2);
     const SimTK::Transform X_M1M2 = ~X_GM1 * X_GM2;
     std::set<int> faces1, faces2;
-    intersecting(mesh1, mesh2, mesh1.getOBBTreeNode(), mesh2.getOBBTreeNode(),
-                 X_M1M2 * mesh2.getOBBTreeNode().getBounds(), X_M1M2, faces1, faces2);
+    if (flat_trees_)
+      FlatPairQuery(tree(geo1), tree(geo2), mesh1, mesh2, X_M1M2, faces1, faces2).run();
+    else
+      intersecting(mesh1, mesh2, mesh1.getOBBTreeNode(), mesh2.getOBBTreeNode(),
+                   X_M1M2 * mesh2.getOBBTreeNode().getBounds(), X_M1M2, faces1, faces2);
     if (faces1.empty() && faces2.empty()) {
       current.clear();
       return true;
@@ -375,6 +379,198 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
 
  private:
   using Node = Mesh::OBBTreeNode;
+
+  // An axis-aligned box tree over a mesh's faces in the mesh frame, built once per mesh: flat
+  // arrays, so that the pair descent runs without Simbody's out-of-line OBB accessors.
+  struct FlatTree {
+    struct Box {
+      SimTK::Vec3 center, half;  // in the mesh frame
+      int left = -1, right = -1;  // children; -1: leaf with faces[begin, end)
+      int begin = 0, end = 0;
+    };
+    std::vector<Box> boxes;  // root first
+    std::vector<int> faces;
+  };
+
+  static FlatTree build_tree(const Mesh& mesh) {
+    FlatTree t;
+    const int nf = mesh.getNumFaces();
+    std::vector<SimTK::Vec3> centroid(nf);
+    for (int f = 0; f < nf; ++f)
+      centroid[f] = (mesh.getVertexPosition(mesh.getFaceVertex(f, 0)) +
+                     mesh.getVertexPosition(mesh.getFaceVertex(f, 1)) +
+                     mesh.getVertexPosition(mesh.getFaceVertex(f, 2))) / 3.0;
+    t.faces.resize(nf);
+    for (int f = 0; f < nf; ++f) t.faces[f] = f;
+    build_node(mesh, centroid, 0, nf, &t);
+    return t;
+  }
+
+  static int build_node(const Mesh& mesh, const std::vector<SimTK::Vec3>& centroid, int begin,
+                        int end, FlatTree* t) {
+    SimTK::Vec3 lo(std::numeric_limits<double>::infinity()), hi(-lo);
+    SimTK::Vec3 clo = lo, chi = hi;
+    for (int k = begin; k < end; ++k) {
+      const int f = t->faces[k];
+      for (int c = 0; c < 3; ++c) {
+        const SimTK::Vec3& p = mesh.getVertexPosition(mesh.getFaceVertex(f, c));
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::min(lo[a], p[a]);
+          hi[a] = std::max(hi[a], p[a]);
+        }
+      }
+      for (int a = 0; a < 3; ++a) {
+        clo[a] = std::min(clo[a], centroid[f][a]);
+        chi[a] = std::max(chi[a], centroid[f][a]);
+      }
+    }
+    const int index = static_cast<int>(t->boxes.size());
+    t->boxes.emplace_back();
+    // Padded by a relative 1e-9 so that rounding in the separating-axis test never drops a face
+    // that touches the box surface.
+    const double pad = 1e-9 * std::max(1.0, (hi - lo).norm());
+    t->boxes[index].center = 0.5 * (lo + hi);
+    t->boxes[index].half = 0.5 * (hi - lo) + SimTK::Vec3(pad);
+    t->boxes[index].begin = begin;
+    t->boxes[index].end = end;
+    if (end - begin <= kLeafFaces) return index;
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (chi[a] - clo[a] > chi[axis] - clo[axis]) axis = a;
+    const int mid = begin + (end - begin) / 2;
+    std::nth_element(t->faces.begin() + begin, t->faces.begin() + mid, t->faces.begin() + end,
+                     [&](int a, int b) {
+                       return centroid[a][axis] < centroid[b][axis] ||
+                              (centroid[a][axis] == centroid[b][axis] && a < b);
+                     });
+    const int left = build_node(mesh, centroid, begin, mid, t);
+    const int right = build_node(mesh, centroid, mid, end, t);
+    t->boxes[index].left = left;
+    t->boxes[index].right = right;
+    return index;
+  }
+
+  const FlatTree& tree(const SimTK::ContactGeometry& geo) const {
+    auto it = trees_.find(&geo.getImpl());
+    if (it != trees_.end()) return it->second;
+    return trees_.emplace(&geo.getImpl(), build_tree(Mesh::getAs(geo))).first->second;
+  }
+
+  // One pair query: every pair of overlapping triangles, found through the two trees with the
+  // separating-axis test of two boxes (mesh2's boxes are oriented in mesh1's frame). Triangles are
+  // built exactly as `intersecting` builds them, so the face sets are the same.
+  class FlatPairQuery {
+   public:
+    FlatPairQuery(const FlatTree& t1, const FlatTree& t2, const Mesh& m1, const Mesh& m2,
+                  const SimTK::Transform& X_M1M2, std::set<int>& faces1, std::set<int>& faces2)
+        : t1_(t1), t2_(t2), m1_(m1), m2_(m2), X_(X_M1M2), faces1_(faces1), faces2_(faces2) {
+      const SimTK::Rotation& R = X_.R();
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          R_[i][j] = R[i][j];
+          abs_R_[i][j] = std::abs(R_[i][j]) + 1e-12;
+        }
+      center2_.assign(t2_.boxes.size(), SimTK::Vec3(NaN()));
+      tri2_.resize(static_cast<std::size_t>(m2_.getNumFaces()));
+      tri2_ready_.assign(static_cast<std::size_t>(m2_.getNumFaces()), 0);
+    }
+    void run() { descend(0, 0); }
+
+   private:
+    static double NaN() { return std::numeric_limits<double>::quiet_NaN(); }
+
+    const SimTK::Vec3& center2(int b) {
+      SimTK::Vec3& c = center2_[b];
+      if (std::isnan(c[0])) c = X_ * t2_.boxes[b].center;
+      return c;
+    }
+
+    // Separating-axis test of box a (axis-aligned in mesh1) and box b (mesh2's frame, rotated by R).
+    bool overlap(int a, int b) {
+      const FlatTree::Box& A = t1_.boxes[a];
+      const FlatTree::Box& B = t2_.boxes[b];
+      const SimTK::Vec3 d = center2(b) - A.center;
+      const SimTK::Vec3& ea = A.half;
+      const SimTK::Vec3& eb = B.half;
+      // Axes of A.
+      for (int i = 0; i < 3; ++i) {
+        const double rb = eb[0] * abs_R_[i][0] + eb[1] * abs_R_[i][1] + eb[2] * abs_R_[i][2];
+        if (std::abs(d[i]) > ea[i] + rb) return false;
+      }
+      // Axes of B.
+      for (int j = 0; j < 3; ++j) {
+        const double ra = ea[0] * abs_R_[0][j] + ea[1] * abs_R_[1][j] + ea[2] * abs_R_[2][j];
+        const double t = d[0] * R_[0][j] + d[1] * R_[1][j] + d[2] * R_[2][j];
+        if (std::abs(t) > ra + eb[j]) return false;
+      }
+      // Cross products A_i x B_j.
+      for (int i = 0; i < 3; ++i) {
+        const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+        for (int j = 0; j < 3; ++j) {
+          const int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+          const double ra = ea[i1] * abs_R_[i2][j] + ea[i2] * abs_R_[i1][j];
+          const double rb = eb[j1] * abs_R_[i][j2] + eb[j2] * abs_R_[i][j1];
+          const double t = d[i2] * R_[i1][j] - d[i1] * R_[i2][j];
+          if (std::abs(t) > ra + rb) return false;
+        }
+      }
+      return true;
+    }
+
+    const SimTK::Geo::Triangle& triangle2(int face) {
+      if (!tri2_ready_[face]) {
+        tri2_[face] = triangle(m2_, face, X_);
+        tri2_ready_[face] = 1;
+      }
+      return tri2_[face];
+    }
+
+    void descend(int a, int b) {
+      if (!overlap(a, b)) return;
+      const FlatTree::Box& A = t1_.boxes[a];
+      const FlatTree::Box& B = t2_.boxes[b];
+      const bool leaf_a = A.left < 0, leaf_b = B.left < 0;
+      const double va = A.half[0] * A.half[1] * A.half[2];
+      const double vb = B.half[0] * B.half[1] * B.half[2];
+      if (!leaf_a && (leaf_b || va >= vb)) {
+        descend(A.left, b);
+        descend(A.right, b);
+        return;
+      }
+      if (!leaf_b) {
+        descend(a, B.left);
+        descend(a, B.right);
+        return;
+      }
+      for (int k2 = B.begin; k2 < B.end; ++k2) {
+        const int f2 = t2_.faces[k2];
+        const SimTK::Geo::Triangle& tb = triangle2(f2);
+        for (int k1 = A.begin; k1 < A.end; ++k1) {
+          const int f1 = t1_.faces[k1];
+          if (tb.overlapsTriangle(triangle(m1_, f1, SimTK::Transform()))) {
+            faces1_.insert(f1);
+            faces2_.insert(f2);
+          }
+        }
+      }
+    }
+
+    const FlatTree& t1_;
+    const FlatTree& t2_;
+    const Mesh& m1_;
+    const Mesh& m2_;
+    const SimTK::Transform& X_;
+    std::set<int>& faces1_;
+    std::set<int>& faces2_;
+    double R_[3][3], abs_R_[3][3];
+    std::vector<SimTK::Vec3> center2_;
+    std::vector<SimTK::Geo::Triangle> tri2_;
+    std::vector<char> tri2_ready_;
+  };
+
+  static constexpr int kLeafFaces = 4;
+  bool flat_trees_;
+  mutable std::map<const void*, FlatTree> trees_;
 
   static SimTK::Geo::Triangle triangle(const Mesh& m, int face, const SimTK::Transform& X) {
     return SimTK::Geo::Triangle(X * m.getVertexPosition(m.getFaceVertex(face, 0)),
@@ -819,7 +1015,8 @@ SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOpti
         std::to_string(2.0 * object_friction_) + ")");
   }
   contact_.setTransitionVelocity(options_.transition_velocity);
-  if (options_.local_mesh_tracker) tracker_.adoptContactTracker(new LocalMeshMeshTracker());
+  if (options_.local_mesh_tracker)
+    tracker_.adoptContactTracker(new LocalMeshMeshTracker(options_.flat_mesh_trees));
   if (options_.flat_half_space_tracker) tracker_.adoptContactTracker(new FlatHalfSpaceMeshTracker());
   if (options_.linear_friction)
     contact_.adoptForceGenerator(new FoundationContactForce(cfg_.rolling_friction));

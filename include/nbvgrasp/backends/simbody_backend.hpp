@@ -44,6 +44,9 @@ struct SimbodyOptions {
   /// Half-space-mesh contacts use a tracker on flat vertex arrays with a bounding-sphere early-out;
   /// false restores Simbody's OBB-tree descent (same faces, slower).
   bool flat_half_space_tracker = true;
+  /// The mesh-mesh tracker descends its own flat box trees (built once per mesh) instead of
+  /// Simbody's OBB trees; same faces, faster. Only with local_mesh_tracker.
+  bool flat_mesh_trees = true;
   /// Mesh contacts use nbvgrasp's elastic-foundation force with friction mu v / sqrt(v^2 + v_t^2)
   /// (docs/ENGINES.md); false restores Simbody's ElasticFoundation generator and its Stribeck
   /// curve.
