@@ -362,7 +362,7 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     const SimTK::Transform X_M1M2 = ~X_GM1 * X_GM2;
     std::set<int> faces1, faces2;
     if (flat_trees_)
-      FlatPairQuery(tree(geo1), tree(geo2), mesh1, mesh2, X_M1M2, faces1, faces2).run();
+      FlatPairQuery(tree(geo1), tree(geo2), mesh1, mesh2, X_M1M2, faces1, faces2, &scratch_).run();
     else
       intersecting(mesh1, mesh2, mesh1.getOBBTreeNode(), mesh2.getOBBTreeNode(),
                    X_M1M2 * mesh2.getOBBTreeNode().getBounds(), X_M1M2, faces1, faces2);
@@ -456,33 +456,55 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     return trees_.emplace(&geo.getImpl(), build_tree(Mesh::getAs(geo))).first->second;
   }
 
+  // Per-query caches, kept between queries so that a query allocates nothing: an entry is valid
+  // when its stamp equals the query's.
+  struct Scratch {
+    std::vector<SimTK::Vec3> center2;
+    std::vector<SimTK::Geo::Triangle> tri2;
+    std::vector<unsigned> center_stamp, tri_stamp;
+    unsigned stamp = 0;
+  };
+
   // One pair query: every pair of overlapping triangles, found through the two trees with the
   // separating-axis test of two boxes (mesh2's boxes are oriented in mesh1's frame). Triangles are
   // built exactly as `intersecting` builds them, so the face sets are the same.
   class FlatPairQuery {
    public:
     FlatPairQuery(const FlatTree& t1, const FlatTree& t2, const Mesh& m1, const Mesh& m2,
-                  const SimTK::Transform& X_M1M2, std::set<int>& faces1, std::set<int>& faces2)
-        : t1_(t1), t2_(t2), m1_(m1), m2_(m2), X_(X_M1M2), faces1_(faces1), faces2_(faces2) {
+                  const SimTK::Transform& X_M1M2, std::set<int>& faces1, std::set<int>& faces2,
+                  Scratch* scratch)
+        : t1_(t1), t2_(t2), m1_(m1), m2_(m2), X_(X_M1M2), faces1_(faces1), faces2_(faces2),
+          sc_(*scratch) {
       const SimTK::Rotation& R = X_.R();
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
           R_[i][j] = R[i][j];
           abs_R_[i][j] = std::abs(R_[i][j]) + 1e-12;
         }
-      center2_.assign(t2_.boxes.size(), SimTK::Vec3(NaN()));
-      tri2_.resize(static_cast<std::size_t>(m2_.getNumFaces()));
-      tri2_ready_.assign(static_cast<std::size_t>(m2_.getNumFaces()), 0);
+      const std::size_t nb = t2_.boxes.size(), nf = static_cast<std::size_t>(m2_.getNumFaces());
+      if (sc_.center2.size() < nb) {
+        sc_.center2.resize(nb);
+        sc_.center_stamp.resize(nb, 0);
+      }
+      if (sc_.tri2.size() < nf) {
+        sc_.tri2.resize(nf);
+        sc_.tri_stamp.resize(nf, 0);
+      }
+      if (++sc_.stamp == 0) {  // wrapped: no stale entry may match
+        std::fill(sc_.center_stamp.begin(), sc_.center_stamp.end(), 0);
+        std::fill(sc_.tri_stamp.begin(), sc_.tri_stamp.end(), 0);
+        sc_.stamp = 1;
+      }
     }
     void run() { descend(0, 0); }
 
    private:
-    static double NaN() { return std::numeric_limits<double>::quiet_NaN(); }
-
     const SimTK::Vec3& center2(int b) {
-      SimTK::Vec3& c = center2_[b];
-      if (std::isnan(c[0])) c = X_ * t2_.boxes[b].center;
-      return c;
+      if (sc_.center_stamp[b] != sc_.stamp) {
+        sc_.center2[b] = X_ * t2_.boxes[b].center;
+        sc_.center_stamp[b] = sc_.stamp;
+      }
+      return sc_.center2[b];
     }
 
     // Separating-axis test of box a (axis-aligned in mesh1) and box b (mesh2's frame, rotated by R).
@@ -518,11 +540,11 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     }
 
     const SimTK::Geo::Triangle& triangle2(int face) {
-      if (!tri2_ready_[face]) {
-        tri2_[face] = triangle(m2_, face, X_);
-        tri2_ready_[face] = 1;
+      if (sc_.tri_stamp[face] != sc_.stamp) {
+        sc_.tri2[face] = triangle(m2_, face, X_);
+        sc_.tri_stamp[face] = sc_.stamp;
       }
-      return tri2_[face];
+      return sc_.tri2[face];
     }
 
     void descend(int a, int b) {
@@ -562,15 +584,14 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     const SimTK::Transform& X_;
     std::set<int>& faces1_;
     std::set<int>& faces2_;
+    Scratch& sc_;
     double R_[3][3], abs_R_[3][3];
-    std::vector<SimTK::Vec3> center2_;
-    std::vector<SimTK::Geo::Triangle> tri2_;
-    std::vector<char> tri2_ready_;
   };
 
   static constexpr int kLeafFaces = 4;
   bool flat_trees_;
   mutable std::map<const void*, FlatTree> trees_;
+  mutable Scratch scratch_;
 
   static SimTK::Geo::Triangle triangle(const Mesh& m, int face, const SimTK::Transform& X) {
     return SimTK::Geo::Triangle(X * m.getVertexPosition(m.getFaceVertex(face, 0)),
