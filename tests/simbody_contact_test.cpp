@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <memory>
 
 #include "nbvgrasp/backends/simbody_backend.hpp"
@@ -75,6 +76,19 @@ class SimbodyContactTest : public ::testing::Test {
     setup.initial_gripper_width = gripper_width;
     return backends::make_simbody_backend(setup, options);
   }
+  // Steps both backends side by side (steps x 20 ms) and requires bit-identical object poses after
+  // every step; `each_step` sees the first backend after each step.
+  static void expect_same_trajectory(sim::PhysicsBackend& a, sim::PhysicsBackend& b, int steps,
+                                     const std::function<void(const sim::PhysicsBackend&)>& each_step) {
+    for (int k = 0; k < steps; ++k) {
+      a.step(0.02);
+      b.step(0.02);
+      for (int i = 0; i < a.num_objects(); ++i)
+        ASSERT_EQ(a.object_pose(i).matrix(), b.object_pose(i).matrix())
+            << "object " << i << " at t = " << a.time();
+      each_step(a);
+    }
+  }
   static ObjectCatalog* catalog_;
   static robot::PandaModel* model_;
   sim::Scene scene_;
@@ -123,13 +137,7 @@ TEST_F(SimbodyContactTest, FlatHalfSpaceTrackerGivesTheSameTrajectoryAsSimbodys)
   own.flat_half_space_tracker = false;
   auto flat = make(s);
   auto reference = make(s, false, 0.08, own);
-  for (int k = 0; k < 40; ++k) {
-    flat->step(0.02);
-    reference->step(0.02);
-    for (int i = 0; i < 2; ++i)
-      ASSERT_EQ(flat->object_pose(i).matrix(), reference->object_pose(i).matrix())
-          << "object " << i << " at t = " << flat->time();
-  }
+  expect_same_trajectory(*flat, *reference, 40, [](const sim::PhysicsBackend&) {});
   EXPECT_FALSE(sim::touching(flat->contacts(), flat->table_body()).empty());
 }
 
@@ -152,14 +160,9 @@ TEST_F(SimbodyContactTest, FlatMeshTreesGiveTheSameTrajectoryAsSimbodysObbTrees)
   auto flat = make(s);
   auto reference = make(s, false, 0.08, obb);
   bool touched = false;
-  for (int k = 0; k < 12; ++k) {
-    flat->step(0.02);
-    reference->step(0.02);
-    for (int i = 0; i < 2; ++i)
-      ASSERT_EQ(flat->object_pose(i).matrix(), reference->object_pose(i).matrix())
-          << "object " << i << " at t = " << flat->time();
-    touched = touched || sim::in_contact(flat->contacts(), flat->object_body(0), flat->object_body(1));
-  }
+  expect_same_trajectory(*flat, *reference, 12, [&](const sim::PhysicsBackend& b) {
+    touched = touched || sim::in_contact(b.contacts(), b.object_body(0), b.object_body(1));
+  });
   EXPECT_TRUE(touched) << "the can never reached the box";
 }
 

@@ -38,6 +38,20 @@ const robot::PandaModel& panda() {
 
 Scene scene(const std::string& name) { return load_scene(kData + "/scenes/" + name + ".json", catalog()); }
 
+// Random views that never become ready to grasp: the trial uses its whole budget of `views`.
+TrialResult exploring_random_trial(int views, int candidates) {
+  Config c;
+  backends::register_builtin_backends();
+  c.physics.backend = "ode";
+  c.planner.policy = "random";
+  c.planner.num_candidates = candidates;
+  c.planner.max_views = views;
+  c.grasp.stability_window = 15;
+  TrialOptions o;
+  o.seed = 3;
+  return run_trial(load_scene(kData + "/scenes/occluded_soup_can.json", catalog()), catalog(), panda(), c, o);
+}
+
 Config config(const std::string& backend, const std::string& policy) {
   backends::register_builtin_backends();
   Config c;
@@ -110,13 +124,7 @@ TEST(Trial, SemanticTrialOnTheOccludedSceneMovesAndRecordsEveryView) {
 
 TEST(Trial, NoCandidateViewIsVisitedTwice) {
   // The random policy with few candidates would repeat one within a few draws without the rule.
-  Config c = config("ode", "random");
-  c.planner.num_candidates = 8;
-  c.planner.max_views = 6;
-  c.grasp.stability_window = 15;  // never ready: the trial uses its whole budget
-  TrialOptions o;
-  o.seed = 3;
-  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o);
+  const TrialResult r = exploring_random_trial(6, 8);
   EXPECT_EQ(r.views, 6);
   std::set<int> seen;
   for (const ViewRecord& v : r.view_records)
@@ -128,12 +136,7 @@ TEST(Trial, NoCandidateViewIsVisitedTwice) {
 TEST(Trial, EveryPlannedViewIsReachedEvenWhenTheArcCannotBeTracked) {
   // From the initial view (the arm folded, shoulder joint at its limit) several hemisphere arcs
   // cannot be tracked; those moves finish in joint space, and every view is reached.
-  Config c = config("ode", "random");
-  c.planner.max_views = 8;
-  c.grasp.stability_window = 15;  // never ready: the trial uses its whole budget
-  TrialOptions o;
-  o.seed = 3;
-  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o);
+  const TrialResult r = exploring_random_trial(8, Config().planner.num_candidates);
   ASSERT_EQ(r.views, 8);
   int joint_moves = 0;
   for (std::size_t i = 1; i < r.view_records.size(); ++i) {
