@@ -698,6 +698,29 @@ TEST(Report, RatesAndMeansOfHandmadeRecords) {
   EXPECT_NE(csv.find("hand,ode,random,6,3,1,1,1,0,50,"), std::string::npos) << csv;
 }
 
+TEST(Report, SuccessesPerTargetClassComeFromTheRecordsTargets) {
+  const fs::path dir = scratch_dir("report-target");
+  const auto with_target = [](std::string rec, const std::string& cls) {
+    json j = json::parse(rec);
+    j["target"] = {{"class", cls}, {"id", "id-" + cls}};
+    return j.dump();
+  };
+  const fs::path p = dir / "t.jsonl";
+  write_file(p, with_target(record("a1", "random", "success", 2, 1.0), "mug") + "\n" +
+                    with_target(record("a2", "random", "abort", 15, 2.0), "mug") + "\n" +
+                    with_target(record("a3", "random", "success", 3, 2.0), "bowl") + "\n" +
+                    record("a4", "random", "success", 3, 2.0) + "\n");  // no target: left out
+  const Report r = build_report({p.string()});
+  ASSERT_EQ(r.groups.size(), 1u);
+  const auto& bt = r.groups[0].by_target;
+  ASSERT_EQ(bt.size(), 2u);
+  EXPECT_EQ(bt.at("mug"), std::make_pair(std::size_t{2}, std::size_t{1}));
+  EXPECT_EQ(bt.at("bowl"), std::make_pair(std::size_t{1}, std::size_t{1}));
+  const std::string md = report_markdown(r);
+  EXPECT_NE(md.find("| mug | 1 / 2 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bowl | 1 / 1 |"), std::string::npos) << md;
+}
+
 TEST(Report, ErrorRecordsCountAsTrialsButNotInTheMeans) {
   const fs::path dir = scratch_dir("report_error");
   json err = json::parse(record("e1", "top", "error", 0, 0.0));

@@ -27,6 +27,7 @@ using json = nlohmann::json;
 // One parsed record with what the report needs.
 struct Rec {
   std::string experiment, key, sort_id, where, backend, policy, outcome, outcome_type, message;
+  std::string target_class;  // "" when the record has none
   std::vector<std::pair<std::string, std::string>> sweep;
   double views = 0.0;
   bool has_timing = false;
@@ -130,6 +131,8 @@ Rec parse_record(const json& j, const std::string& where) {
                      "' is not one of success, abort, grasp-failure, physics-error, error");
   r.outcome_type = optional_text(j, "outcome_type", r.outcome, where);
   r.message = optional_text(j, "message", "", where);
+  if (j.contains("target") && j["target"].is_object())
+    r.target_class = optional_text(j["target"], "class", "", where + ": target");
   if (j.contains("sweep") && j["sweep"].is_object())
     for (auto it = j["sweep"].begin(); it != j["sweep"].end(); ++it)
       r.sweep.emplace_back(it.key(), it->is_string() ? it->get<std::string>() : it->dump());
@@ -258,6 +261,11 @@ Report build_report(const std::vector<std::string>& jsonl_files) {
         compute.push_back(r->compute_time);
       }
       if (!r->coverage.empty()) curves.push_back(r->coverage);
+      if (!r->target_class.empty()) {
+        auto& t = g.by_target[r->target_class];
+        ++t.first;
+        if (r->outcome == "success") ++t.second;
+      }
     }
     g.views = mean_std(views);
     g.search_time = mean_std(search);
@@ -346,6 +354,29 @@ std::string report_markdown(const Report& report) {
         for (const auto& [type, n] : g.failure_types) {
           md << (first_type ? " " : ", ") << type << " " << n;
           first_type = false;
+        }
+        md << "\n";
+      }
+    }
+    // Success per target class: which objects the whole pipeline grasps, per row.
+    std::set<std::string> classes;
+    for (std::size_t k = i; k < j; ++k)
+      for (const auto& kv : report.groups[k].by_target) classes.insert(kv.first);
+    if (!classes.empty()) {
+      md << "\nSuccesses / trials by target class:\n\n| Target |";
+      for (std::size_t k = i; k < j; ++k) md << " " << report.groups[k].label() << " |";
+      md << "\n|---|";
+      for (std::size_t k = i; k < j; ++k) md << "---|";
+      md << "\n";
+      for (const std::string& c : classes) {
+        md << "| " << c << " |";
+        for (std::size_t k = i; k < j; ++k) {
+          const auto& bt = report.groups[k].by_target;
+          const auto it = bt.find(c);
+          if (it == bt.end())
+            md << " - |";
+          else
+            md << " " << it->second.second << " / " << it->second.first << " |";
         }
         md << "\n";
       }

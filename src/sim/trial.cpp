@@ -113,6 +113,9 @@ class TrialRunner {
   TrialResult run() {
     const auto start = Clock::now();
     result_.scene = scene_.name;
+    result_.target_class = scene_.target_class;
+    if (scene_.target_index >= 0 && scene_.target_index < static_cast<int>(scene_.objects.size()))
+      result_.target_id = scene_.objects[scene_.target_index].id;
     result_.seed = options_.seed;
     result_.backend = config_.physics.backend;
     result_.policy = policy_->name();
@@ -601,6 +604,7 @@ TrialResult run_trial(const Scene& scene, const ObjectCatalog& catalog, const ro
 std::string trial_result_to_json(const TrialResult& r) {
   nlohmann::ordered_json j;
   j["scene"] = r.scene;
+  j["target"] = {{"class", r.target_class}, {"id", r.target_id}};
   j["seed"] = r.seed;
   j["backend"] = r.backend;
   j["policy"] = r.policy;

@@ -42,6 +42,9 @@ struct ReportGroup {
   /// ended; empty when no record has per-view coverage.
   std::vector<double> coverage;
   std::size_t coverage_trials = 0;  ///< records with per-view coverage
+  /// Target class -> (trials, successes), from the records' `target.class` (records without one
+  /// are left out).
+  std::map<std::string, std::pair<std::size_t, std::size_t>> by_target;
 
   double rate(std::size_t count) const { return trials ? 100.0 * static_cast<double>(count) / trials : 0.0; }
   /// "policy" or "policy, planner.alpha=0.5, ..."

@@ -72,6 +72,8 @@ struct ViewRecord {
 /// One trial's record: everything the experiment runner writes as a JSON line.
 struct TrialResult {
   std::string scene;
+  std::string target_class;  ///< the prompt: the scene's target class
+  std::string target_id;     ///< catalog id of the target object
   std::uint64_t seed = 0;
   std::string backend;
   std::string policy;
