@@ -77,6 +77,14 @@ TEST(RobotDescription, HandFrameIsFlangeRotatedMinus45DegreesAboutZ) {
   EXPECT_LT(T.translation().norm(), 1e-12);
 }
 
+TEST(RobotDescription, LinkRadiusIsTheLargestCapsuleOfTheLink) {
+  const RobotDescription& d = panda().description();
+  EXPECT_DOUBLE_EQ(d.link_radius("link5"), 0.06);  // two capsules: 0.06 and 0.025
+  EXPECT_DOUBLE_EQ(d.link_radius("link6"), 0.05);
+  EXPECT_DOUBLE_EQ(d.link_radius("link7"), 0.04);
+  EXPECT_DOUBLE_EQ(d.link_radius("no_such_link"), 0.0);
+}
+
 TEST(RobotDescription, MissingFileIsAnInputError) {
   EXPECT_THROW(load_robot_description("/nonexistent/panda.yaml"), InputError);
 }

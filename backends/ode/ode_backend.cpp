@@ -442,7 +442,9 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
                                       "link5", "link6", "link7"};
   // Collision capsules run from a link's joint origin to the next joint origin (fixed in the link
   // frame); zero-length segments become spheres. Link 1 (the base column) gets no geometry.
-  static const double kLinkRadius[7] = {0.0, 0.06, 0.06, 0.06, 0.06, 0.05, 0.04};
+  // Radii from the robot description (largest capsule per link); link 1 has none here.
+  std::array<double, 7> kLinkRadius{};
+  for (int i = 1; i < 7; ++i) kLinkRadius[i] = d.link_radius(kLinkNames[i]);
   std::array<dBodyID, 7> ode_links{};
   for (int i = 0; i < 7; ++i) {
     Inertial in = to_inertial(d.inertial(kLinkNames[i]));

@@ -1150,7 +1150,9 @@ void SimbodyBackend::build_robot() {
                                       "link5", "link6", "link7"};
   // Collision capsules from a link's joint origin to the next joint origin (as the ODE backend);
   // link 1 (the base column) gets none.
-  static const double kLinkRadius[7] = {0.0, 0.06, 0.06, 0.06, 0.06, 0.05, 0.04};
+  // Radii from the robot description (largest capsule per link); link 1 has none here.
+  std::array<double, 7> kLinkRadius{};
+  for (int i = 1; i < 7; ++i) kLinkRadius[i] = d.link_radius(kLinkNames[i]);
   SimTK::MobilizedBody parent = matter_.Ground();
   for (int i = 0; i < 7; ++i) {
     const robot::LinkInertial& li = d.inertial(kLinkNames[i]);

@@ -1,5 +1,7 @@
 #include "nbvgrasp/robot/robot_description.hpp"
 
+#include <algorithm>
+
 #include <cmath>
 #include <sstream>
 
@@ -86,6 +88,14 @@ const LinkInertial& RobotDescription::inertial(const std::string& link) const {
   for (const auto& in : inertials) names += (names.empty() ? "" : ", ") + in.name;
   throw NotFoundError("robot '" + name + "': no inertial for link '" + link + "' (known: " + names +
                       ")");
+}
+
+double RobotDescription::link_radius(const std::string& link) const {
+  double r = 0.0;
+  for (const auto& [name, list] : capsules)
+    if (name == link)
+      for (const Capsule& c : list) r = std::max(r, c.radius);
+  return r;
 }
 
 std::string default_robot_description_path() { return default_data_dir() + "/robots/panda.yaml"; }

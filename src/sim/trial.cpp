@@ -98,6 +98,8 @@ class TrialRunner {
     if (scene.target_index < 0) throw InputError("scene " + scene.name + ": no target object");
     perception::register_builtin_detectors();
     grasp::register_builtin_grasp_detectors();
+    for (int i = 1; i <= 7; ++i)
+      link_radius_ = std::max(link_radius_, robot.description().link_radius("link" + std::to_string(i)));
     planning::register_builtin_policies();
     detector_ = perception::make_detector(config.detector.name, config.detector, options.seed);
     grasp_detector_ = grasp::make_grasp_detector(config.grasp.detector, config.grasp);
@@ -269,12 +271,12 @@ class TrialRunner {
 
   // The grasp detector checks the hand only; a low side grasp can still put the wrist (link 6, 7) into
   // the table. Every segment between consecutive joint origins, thickened by the largest link radius of
-  // the engines' capsules (6 cm), must stay above the table top.
+  // the robot description (the engines' capsules), must stay above the table top.
   bool arm_clears_table(const robot::Joints& q) const {
-    constexpr double kLinkRadius = 0.06, kClearance = 0.005;
+    constexpr double kClearance = 0.005;
     const std::array<Pose, 8> frames = believed_.link_poses(q);
     for (std::size_t i = 1; i < frames.size(); ++i)
-      if (std::min(frames[i - 1].translation().z(), frames[i].translation().z()) < kLinkRadius + kClearance)
+      if (std::min(frames[i - 1].translation().z(), frames[i].translation().z()) < link_radius_ + kClearance)
         return false;
     return true;
   }
@@ -577,6 +579,7 @@ class TrialRunner {
   std::optional<VoxelBox> given_box_;
   std::optional<eval::GroundTruthVolume> truth_;  ///< TrialOptions::metrics only
   std::vector<std::string> instance_classes_;
+  double link_radius_ = 0.0;  // largest link capsule radius of the robot description (m)
   std::vector<perception::Detection> last_detections_;
   std::vector<RgbImage> strip_tiles_;
   TrialResult result_;

@@ -77,6 +77,9 @@ struct RobotDescription {
 
   /// The inertial named `link` ("link1".."link7", "hand", "finger"); throws NotFoundError.
   const LinkInertial& inertial(const std::string& link) const;
+  /// Largest capsule radius listed for `link` (m); 0 when it has none. The engines' link collision
+  /// geometry and the trial's arm-table check use it.
+  double link_radius(const std::string& link) const;
 };
 
 /// Rotation from URDF-style fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll).
