@@ -861,10 +861,13 @@ void OdeBackend::step(double duration) {
     }
     {
       // QuickStep reorders constraints with ODE's global random generator: give each backend its
-      // own seed state so that a run does not depend on what other instances did.
+      // own seed state so that a run does not depend on what other instances did. The seed is set
+      // before collision detection too, in case a collider draws from the same generator: then a
+      // backend's steps see the same random sequence whatever ran in this process before or between
+      // them.
       std::lock_guard<std::mutex> lock(ode_global_mutex());
-      collide();
       dRandSetSeed(rand_seed_);
+      collide();
       dWorldQuickStep(world_, dt_);
       rand_seed_ = dRandGetSeed();
     }
