@@ -443,8 +443,8 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
   // Collision capsules run from a link's joint origin to the next joint origin (fixed in the link
   // frame); zero-length segments become spheres. Link 1 (the base column) gets no geometry.
   // Radii from the robot description (largest capsule per link); link 1 has none here.
-  std::array<double, 7> kLinkRadius{};
-  for (int i = 1; i < 7; ++i) kLinkRadius[i] = d.link_radius(kLinkNames[i]);
+  std::array<double, 7> link_radius{};
+  for (int i = 1; i < 7; ++i) link_radius[i] = d.link_radius(kLinkNames[i]);
   std::array<dBodyID, 7> ode_links{};
   for (int i = 0; i < 7; ++i) {
     Inertial in = to_inertial(d.inertial(kLinkNames[i]));
@@ -457,15 +457,15 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
     const Pose T_com_link = translation(-in.com);
     link_bodies_[i] =
         add_body(BodyKind::kLink, std::string("panda_") + kLinkNames[i], i + 1, b, T_com_link);
-    if (kLinkRadius[i] > 0.0) {
+    if (link_radius[i] > 0.0) {
       const Eigen::Vector3d end = (frames[i].inverse() * frames[i + 1]).translation();
       const double len = end.norm();
       dGeomID g;
       Pose T_link_geom = Pose::Identity();
       if (len < 1e-6) {
-        g = dCreateSphere(space_, kLinkRadius[i]);
+        g = dCreateSphere(space_, link_radius[i]);
       } else {
-        g = dCreateCapsule(space_, kLinkRadius[i], len);
+        g = dCreateCapsule(space_, link_radius[i], len);
         T_link_geom.translation() = 0.5 * end;
         T_link_geom.linear() =
             Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), end / len)

@@ -362,7 +362,7 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     const SimTK::Transform X_M1M2 = ~X_GM1 * X_GM2;
     std::set<int> faces1, faces2;
     if (flat_trees_)
-      FlatPairQuery(tree(geo1), tree(geo2), mesh1, mesh2, X_M1M2, faces1, faces2, &scratch_).run();
+      FlatPairQuery(tree(geo1), tree(geo2), mesh2, X_M1M2, faces1, faces2, &scratch_).run();
     else
       intersecting(mesh1, mesh2, mesh1.getOBBTreeNode(), mesh2.getOBBTreeNode(),
                    X_M1M2 * mesh2.getOBBTreeNode().getBounds(), X_M1M2, faces1, faces2);
@@ -390,18 +390,22 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     };
     std::vector<Box> boxes;  // root first
     std::vector<int> faces;
+    // Every face as `intersecting` builds mesh1's triangles (identity transform): the same bits,
+    // built once instead of once per leaf pair.
+    std::vector<SimTK::Geo::Triangle> triangles;
   };
 
   static FlatTree build_tree(const Mesh& mesh) {
     FlatTree t;
     const int nf = mesh.getNumFaces();
     std::vector<SimTK::Vec3> centroid(nf);
-    for (int f = 0; f < nf; ++f)
-      centroid[f] = (mesh.getVertexPosition(mesh.getFaceVertex(f, 0)) +
-                     mesh.getVertexPosition(mesh.getFaceVertex(f, 1)) +
-                     mesh.getVertexPosition(mesh.getFaceVertex(f, 2))) / 3.0;
     t.faces.resize(nf);
-    for (int f = 0; f < nf; ++f) t.faces[f] = f;
+    t.triangles.reserve(nf);
+    for (int f = 0; f < nf; ++f) {
+      centroid[f] = mesh.findCentroid(f);
+      t.faces[f] = f;
+      t.triangles.push_back(triangle(mesh, f, SimTK::Transform()));
+    }
     build_node(mesh, centroid, 0, nf, &t);
     return t;
   }
@@ -470,10 +474,10 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
   // built exactly as `intersecting` builds them, so the face sets are the same.
   class FlatPairQuery {
    public:
-    FlatPairQuery(const FlatTree& t1, const FlatTree& t2, const Mesh& m1, const Mesh& m2,
+    FlatPairQuery(const FlatTree& t1, const FlatTree& t2, const Mesh& m2,
                   const SimTK::Transform& X_M1M2, std::set<int>& faces1, std::set<int>& faces2,
                   Scratch* scratch)
-        : t1_(t1), t2_(t2), m1_(m1), m2_(m2), X_(X_M1M2), faces1_(faces1), faces2_(faces2),
+        : t1_(t1), t2_(t2), m2_(m2), X_(X_M1M2), faces1_(faces1), faces2_(faces2),
           sc_(*scratch) {
       const SimTK::Rotation& R = X_.R();
       for (int i = 0; i < 3; ++i)
@@ -569,7 +573,7 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
         const SimTK::Geo::Triangle& tb = triangle2(f2);
         for (int k1 = A.begin; k1 < A.end; ++k1) {
           const int f1 = t1_.faces[k1];
-          if (tb.overlapsTriangle(triangle(m1_, f1, SimTK::Transform()))) {
+          if (tb.overlapsTriangle(t1_.triangles[f1])) {
             faces1_.insert(f1);
             faces2_.insert(f2);
           }
@@ -579,7 +583,6 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
 
     const FlatTree& t1_;
     const FlatTree& t2_;
-    const Mesh& m1_;
     const Mesh& m2_;
     const SimTK::Transform& X_;
     std::set<int>& faces1_;
@@ -1151,14 +1154,14 @@ void SimbodyBackend::build_robot() {
   // Collision capsules from a link's joint origin to the next joint origin (as the ODE backend);
   // link 1 (the base column) gets none.
   // Radii from the robot description (largest capsule per link); link 1 has none here.
-  std::array<double, 7> kLinkRadius{};
-  for (int i = 1; i < 7; ++i) kLinkRadius[i] = d.link_radius(kLinkNames[i]);
+  std::array<double, 7> link_radius{};
+  for (int i = 1; i < 7; ++i) link_radius[i] = d.link_radius(kLinkNames[i]);
   SimTK::MobilizedBody parent = matter_.Ground();
   for (int i = 0; i < 7; ++i) {
     const robot::LinkInertial& li = d.inertial(kLinkNames[i]);
     SimTK::Body::Rigid rigid(
         mass_properties(li.mass, li.com, li.inertia, std::string("robot ") + kLinkNames[i]));
-    if (kLinkRadius[i] > 0.0) {
+    if (link_radius[i] > 0.0) {
       const Eigen::Vector3d end = (frames0[i].inverse() * frames0[i + 1]).translation();
       const double len = end.norm();
       Pose T_link_geom = Pose::Identity();
@@ -1168,7 +1171,7 @@ void SimbodyBackend::build_robot() {
                 .toRotationMatrix();
       rigid.addContactSurface(
           to_transform(T_link_geom),
-          surface(capsule_mesh(kLinkRadius[i], len), std::string("robot ") + kLinkNames[i]));
+          surface(capsule_mesh(link_radius[i], len), std::string("robot ") + kLinkNames[i]));
     }
     const Pose X_PF = i == 0 ? frames0[0] : Pose(frames0[i - 1].inverse() * frames0[i]);
     pins_[i] = SimTK::MobilizedBody::Pin(parent, to_transform(X_PF), rigid, SimTK::Transform());

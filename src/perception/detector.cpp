@@ -32,8 +32,9 @@ std::map<std::string, DetectorFactory>& registry() {
   return r;
 }
 
-// Instance image checks shared by the simulation detectors; returns the largest label.
-std::uint16_t checked_max_label(const Observation& obs, const std::string& who) {
+// Instance image checks shared by the simulation detectors: an image of the depth image's size, and
+// a class for every object label up to `top`, the largest label in it.
+void check_instance_labels(const Observation& obs, const std::string& who, std::size_t top) {
   if (obs.instance.empty())
     throw InputError(who +
                      " detector: the observation has no instance image (it needs simulation ground "
@@ -43,12 +44,15 @@ std::uint16_t checked_max_label(const Observation& obs, const std::string& who) 
     throw InputError(who + " detector: instance image is " + std::to_string(obs.instance.width) +
                      "x" + std::to_string(obs.instance.height) + " but the depth image is " +
                      std::to_string(obs.depth.width) + "x" + std::to_string(obs.depth.height));
-  std::uint16_t top = 0;
-  for (std::uint16_t l : obs.instance.data) top = std::max(top, l);
   if (top >= kFirstObjectLabel && top >= obs.instance_classes.size())
     throw InputError(who + " detector: instance label " + std::to_string(top) +
                      " has no entry in instance_classes (size " +
                      std::to_string(obs.instance_classes.size()) + ")");
+}
+
+std::uint16_t max_label(const InstanceImage& instance) {
+  std::uint16_t top = 0;
+  for (std::uint16_t l : instance.data) top = std::max(top, l);
   return top;
 }
 
@@ -57,7 +61,8 @@ std::uint16_t checked_max_label(const Observation& obs, const std::string& who) 
 class OracleDetector : public Detector {
  public:
   std::vector<Detection> detect(const Observation& obs, const std::string& prompt) override {
-    const std::uint16_t top = checked_max_label(obs, "oracle");
+    const std::uint16_t top = max_label(obs.instance);
+    check_instance_labels(obs, "oracle", top);
     std::vector<Detection> out;
     for (std::uint16_t label = kFirstObjectLabel; label <= top; ++label) {
       if (obs.instance_classes[label] != prompt) continue;
@@ -95,8 +100,8 @@ class NoisyDetector : public Detector {
   }
 
   std::vector<Detection> detect(const Observation& obs, const std::string& prompt) override {
-    checked_max_label(obs, "noisy");
     const std::vector<std::size_t> counts = instance_pixel_counts(obs.instance);
+    check_instance_labels(obs, "noisy", counts.empty() ? 0 : counts.size() - 1);
     std::vector<Detection> out;
     for (std::size_t label = kFirstObjectLabel; label < counts.size(); ++label) {
       const std::size_t visible = counts[label];
@@ -203,9 +208,7 @@ std::vector<std::size_t> instance_pixel_counts(const InstanceImage& instance) {
   if (data.empty()) return {};
   // The largest label first (a vectorisable pass), then four interleaved histograms: one counter
   // per pixel in a run of equal labels would wait on the previous increment's store.
-  std::uint16_t top = 0;
-  for (std::uint16_t l : data) top = std::max(top, l);
-  const std::size_t n = static_cast<std::size_t>(top) + 1;
+  const std::size_t n = static_cast<std::size_t>(max_label(instance)) + 1;
   std::vector<std::uint32_t> h(4 * n, 0);
   std::uint32_t* h0 = h.data();
   std::uint32_t* h1 = h0 + n;

@@ -332,7 +332,6 @@ class TrialRunner {
     double next_frame = frame_period;
     const double t0 = backend_->time();
     record->motion_mode = "cartesian";
-    bool arrived = false;
     while (true) {
       const double fraction = duration > 0 ? std::min(t / duration, 1.0) : 1.0;
       const Pose reference = arc.at_fraction(fraction);
@@ -343,22 +342,20 @@ class TrialRunner {
       backend_->command_joint_velocities(controller.joint_velocities(q, reference, dt, ff));
       step_and_fuse(dt, &t, &next_frame, frame_period, fraction < 1.0, record);
       if (fraction >= 1.0) {
-        const Pose reached = believed_.forward(backend_->joint_positions(), robot::Frame::kCamera);
-        if (translation_distance(reached, target) < 0.002 && rotation_distance(reached, target) < deg_to_rad(1.0)) {
-          arrived = true;
-          break;
-        }
+        if (camera_at(target)) break;
         if (t > duration + 3.0) break;  // arrived as well as the arm can
       }
     }
-    if (!arrived) {
-      const Pose reached = believed_.forward(backend_->joint_positions(), robot::Frame::kCamera);
-      if (translation_distance(reached, target) >= 0.002 || rotation_distance(reached, target) >= deg_to_rad(1.0))
-        move_in_joint_space(target, record, &t, &next_frame, frame_period);
-    }
+    if (!camera_at(target)) move_in_joint_space(target, record, &t, &next_frame, frame_period);
     backend_->command_joint_positions(backend_->joint_positions());
     record->motion_time = backend_->time() - t0;
     result_.robot_time += record->motion_time;
+  }
+
+  // The believed camera is at `target` within 2 mm and 1 degree.
+  bool camera_at(const Pose& target) const {
+    const Pose now = believed_.forward(backend_->joint_positions(), robot::Frame::kCamera);
+    return translation_distance(now, target) < 0.002 && rotation_distance(now, target) < deg_to_rad(1.0);
   }
 
   // The fallback of move_to: a straight line in joint space to an IK solution of `target` (kept
