@@ -488,6 +488,33 @@ TEST(ExperimentRun, TwoShardsMergedEqualTheFullRun) {
   for (const auto& [key, rec] : records_by_key({fb})) EXPECT_EQ(index.at(key) % 2, 1u) << key;
 }
 
+// Generated scenes: the run that generates a scene and every later run (resumed, other shards,
+// other machines) that finds it on disk must give the same records. The stored pose (a quaternion)
+// does not round-trip the generator's rotation bit for bit, so every trial must use the stored one.
+// Both trials (development seeds, top view) attempt a grasp, whose physics shows any difference.
+TEST(ExperimentRun, RunThatGeneratesItsScenesEqualsRunThatLoadsThem) {
+  const ExperimentSpec spec = parse(
+      "experiment: gen\n"
+      "base_config: " + kData + "/configs/paper.yaml\n"
+      "backend: ode\n"
+      "overrides:\n"
+      "  planner.max_views: 1\n"
+      "  execution.hold_time: 0.2\n"
+      "policies: [top]\n"
+      "scenes:\n"
+      "  generate: {kind: packed, seeds: [3, 4]}\n"
+      "trial_seeds: scene\n");
+  ExperimentOptions o;
+  const fs::path generating = scratch_dir("generating"), loading = scratch_dir("loading");
+  o.out_dir = generating.string();
+  ASSERT_EQ(run_experiment(spec, catalog(), panda(), o).run, 2u);
+  fs::create_directories(loading / "scenes");
+  fs::copy(generating / "scenes", loading / "scenes");
+  o.out_dir = loading.string();
+  ASSERT_EQ(run_experiment(spec, catalog(), panda(), o).run, 2u);
+  EXPECT_EQ(records_by_key({loading / "gen.jsonl"}), records_by_key({generating / "gen.jsonl"}));
+}
+
 TEST(ExperimentRun, UnwritableOutputFailsBeforeAnyTrial) {
   const fs::path dir = scratch_dir("unwritable");
   write_file(dir / "a_file", "x");

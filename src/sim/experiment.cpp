@@ -573,8 +573,9 @@ std::string experiment_output_path(const std::string& out_dir, const std::string
 
 namespace {
 
-// Generated scenes of one run: each made once (by whichever worker needs it first) and kept on disk, so
-// every policy, sweep value and later run of the experiment sees the same bytes.
+// Generated scenes of one run: each made once (by whichever worker needs it first), kept on disk and
+// read back from there, so every policy, sweep value and later run of the experiment sees the same
+// bytes.
 class SceneProvider {
  public:
   SceneProvider(const ExperimentSpec& spec, const ExpandedExperiment& ex, const ObjectCatalog& catalog,
@@ -621,7 +622,10 @@ class SceneProvider {
     save_scene(tmp, scene);
     fs::rename(tmp, path, ec);  // atomic: a killed run never leaves half a scene behind
     if (ec) throw InputError(path + ": cannot store the generated scene: " + ec.message());
-    return scene;
+    // The trials use the stored scene, not the generator's: its quaternions do not give back the
+    // generator's rotation matrices bit for bit, and a later run (resumed, another shard) can only
+    // load the file. Physics turns such last-bit differences into different outcomes.
+    return load_scene(path, catalog_);
   }
 
   const ExperimentSpec& spec_;
