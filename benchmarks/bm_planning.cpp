@@ -2,6 +2,8 @@
 //  - BM_InformationGain64: rear-side gains (eq. 2-4) of the 64 Fibonacci hemisphere candidates on a
 //    realistic map: the YCB scene data/scenes/occluded_soup_can.json rendered and integrated from 3
 //    views. Target: <= 20 ms median, single thread. Counters: per-candidate time, voxel steps/s.
+//    The ray cache is warm after the first iteration, as at a trial's later decisions;
+//    BM_InformationGain64Cold empties it before each iteration (a trial's first decision).
 //  - BM_InverseKinematics: one IK solve of a random reachable TCP pose from "ready". Target <= 0.2
 //  ms.
 #include <algorithm>
@@ -60,7 +62,10 @@ MapFixture& map_fixture() {
   return f;
 }
 
-void BM_InformationGain64(benchmark::State& state) {
+// `cold`: the ray cache is emptied before every iteration (a trial's first decision, or a pose
+// never scored before); otherwise the 64 poses' traversals are remembered from the first iteration
+// on, as in a trial's later decisions.
+void information_gain_64(benchmark::State& state, bool cold) {
   MapFixture& f = map_fixture();
   // Argument: the ray stride in pixels (0 = the automatic default, 7 px at R_s; 6 px is the densest
   // stride whose spacing at R_s stays below a voxel).
@@ -70,6 +75,7 @@ void BM_InformationGain64(benchmark::State& state) {
   planning::InformationGain ig(f.config.grid(), f.config.camera.intrinsics, options);
   std::int64_t steps = 0, rays = 0, counted = 0;
   for (auto _ : state) {
+    if (cold) ig.clear_ray_cache();
     const planning::GainResult r =
         ig.evaluate_views(f.tsdf, f.candidates, f.target_box, f.config.planner.alpha);
     benchmark::DoNotOptimize(r.best);
@@ -88,7 +94,11 @@ void BM_InformationGain64(benchmark::State& state) {
   state.counters["rays_per_candidate"] = static_cast<double>(rays) / state.iterations() / n;
   state.counters["rear_voxels_all_views"] = static_cast<double>(counted);
   state.counters["observed_voxels"] = static_cast<double>(f.tsdf.observed_count());
+  state.counters["ray_cache_MiB"] = static_cast<double>(ig.cached_bytes()) / (1 << 20);
 }
+
+void BM_InformationGain64(benchmark::State& state) { information_gain_64(state, false); }
+void BM_InformationGain64Cold(benchmark::State& state) { information_gain_64(state, true); }
 
 void BM_SetMap(benchmark::State& state) {
   MapFixture& f = map_fixture();
@@ -161,6 +171,11 @@ void BM_ViewSampler64(benchmark::State& state) {
 BENCHMARK(BM_InformationGain64)
     ->Arg(0)
     ->Arg(6)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_InformationGain64Cold)
+    ->Arg(0)
     ->Unit(benchmark::kMillisecond)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);

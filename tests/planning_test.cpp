@@ -352,6 +352,108 @@ TEST(InformationGain, DefaultRaysStillFindMostOfTheBand) {
   EXPECT_LE(g.counted, 6400);
 }
 
+// --- ray cache: remembered traversals give the casts' results ---------------------------------
+
+std::vector<Pose> ring_of_views() {
+  std::vector<Pose> v;
+  for (double az = -180; az < 180; az += 45)
+    for (double el : {25.0, 55.0})
+      v.push_back(hemisphere_view(kCenter, 0.45, deg_to_rad(az), deg_to_rad(el)));
+  v.push_back(look_at(Eigen::Vector3d(0.05, 0.0, 0.1), kCenter));  // the wall's front and back
+  v.push_back(look_at(Eigen::Vector3d(0.95, 0.0, 0.1), kCenter));
+  return v;
+}
+
+// Maps in the order a trial could meet them, and back: a wall seen from the front (rays from the
+// front stop at it: the cache keeps those rays' prefixes), two views of a box and a mug, then
+// nothing seen (rays the wall stopped now run on to the grid exit) and the wall again.
+std::vector<TsdfVolume> map_sequence(const GridSpec& grid) {
+  std::vector<TsdfVolume> maps;
+  test::AnalyticScene wall_scene;
+  wall_scene.shapes.push_back(
+      test::box(Eigen::Vector3d(0.55, 0.0, 0.1), Eigen::Vector3d(0.05, 1.0, 1.0)));
+  maps.emplace_back(grid, 0.03);
+  maps.back().integrate(wall_scene.render(PinholeIntrinsics(), ring_of_views()[16]));
+  test::AnalyticScene objects;
+  objects.table = true;
+  objects.shapes.push_back(
+      test::box(Eigen::Vector3d(0.50, -0.08, 0.08), Eigen::Vector3d(0.10, 0.06, 0.08)));
+  objects.shapes.push_back(
+      test::box(Eigen::Vector3d(0.49, 0.07, 0.035), Eigen::Vector3d(0.04, 0.03, 0.035)));
+  maps.emplace_back(grid, 0.03);
+  maps.back().integrate(
+      objects.render(PinholeIntrinsics(), hemisphere_view(kCenter, 0.45, M_PI, 0.7)));
+  maps.push_back(maps.back());
+  maps.back().integrate(
+      objects.render(PinholeIntrinsics(), hemisphere_view(kCenter, 0.45, 0.5, 0.9)));
+  maps.emplace_back(grid, 0.03);
+  maps.push_back(maps[0]);
+  return maps;
+}
+
+void expect_cache_matches_casting(const GridSpec& grid, bool count_unobserved) {
+  InformationGainOptions with_cache;
+  with_cache.count_unobserved = count_unobserved;
+  InformationGainOptions without = with_cache;
+  without.ray_cache_bytes = 0;
+  InformationGain cached(grid, PinholeIntrinsics(), with_cache);
+  const std::vector<Pose> views = ring_of_views();
+  int map_index = 0;
+  for (const TsdfVolume& map : map_sequence(grid)) {
+    InformationGain cast(grid, PinholeIntrinsics(), without);
+    cached.set_map(map);
+    cast.set_map(map);
+    for (std::size_t v = 0; v < views.size(); ++v) {
+      const VisibleSet a = cached.visible_set(views[v]);
+      const VisibleSet b = cast.visible_set(views[v]);
+      ASSERT_EQ(a.voxels, b.voxels) << "map " << map_index << ", view " << v;
+      ASSERT_EQ(a.voxel_steps, b.voxel_steps) << "map " << map_index << ", view " << v;
+      ASSERT_EQ(a.rays, b.rays) << "map " << map_index << ", view " << v;
+    }
+    EXPECT_EQ(cast.cached_views(), 0u);
+    ++map_index;
+  }
+  EXPECT_EQ(cached.cached_views(), views.size());
+  EXPECT_GT(cached.cached_bytes(), 0u);
+}
+
+TEST(InformationGainRayCache, GivesTheCastsVisibleSetsAsTheMapChanges) {
+  expect_cache_matches_casting(workspace(), false);
+}
+
+TEST(InformationGainRayCache, GivesTheCastsVisibleSetsCountingUnobserved) {
+  expect_cache_matches_casting(workspace(), true);
+}
+
+// 48^3 voxels: more than 2^16, so the cache keeps 32-bit indices.
+TEST(InformationGainRayCache, GivesTheCastsVisibleSetsOnALargeGrid) {
+  const GridSpec g = workspace();
+  expect_cache_matches_casting(GridSpec(g.origin(), g.size(), 48), false);
+}
+
+TEST(InformationGainRayCache, StaysWithinItsBudgetAndCanBeCleared) {
+  const WallMap& m = wall();
+  const std::vector<Pose> views = ring_of_views();
+  InformationGainOptions off;
+  off.ray_cache_bytes = 0;
+  InformationGain uncached(workspace(), PinholeIntrinsics(), off);
+  InformationGainOptions small;
+  small.ray_cache_bytes = std::size_t{2} << 20;  // a few of the 18 poses (about 0.2 MiB each)
+  InformationGain ig(workspace(), PinholeIntrinsics(), small);
+  uncached.set_map(m.tsdf);
+  ig.set_map(m.tsdf);
+  for (int pass = 0; pass < 2; ++pass)
+    for (const Pose& T : views) EXPECT_EQ(ig.visible_set(T).voxels, uncached.visible_set(T).voxels);
+  EXPECT_EQ(uncached.cached_views(), 0u);
+  EXPECT_GE(ig.cached_views(), 1u);
+  EXPECT_LT(ig.cached_views(), views.size());
+  EXPECT_LE(ig.cached_bytes(), small.ray_cache_bytes);
+  ig.clear_ray_cache();
+  EXPECT_EQ(ig.cached_views(), 0u);
+  EXPECT_EQ(ig.cached_bytes(), 0u);
+  EXPECT_EQ(ig.visible_set(m.behind).voxels, uncached.visible_set(m.behind).voxels);
+}
+
 // --- semantic vs geometric ----------------------------------------------------------------------
 
 // A large box on the -y side and a small target ("mug") on the +y side of a table, integrated from

@@ -1,6 +1,10 @@
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
+#include <map>
+#include <memory>
 #include <vector>
 
 #include "nbvgrasp/core/camera.hpp"
@@ -17,10 +21,14 @@ class TsdfVolume;
 
 namespace nbvgrasp::planning {
 
+class RayArena;
+
 struct InformationGainOptions {
   int ray_stride_px = 0;           ///< 0 = about one ray per voxel at working_distance
   double working_distance = 0.45;  ///< R_s, for the automatic stride
   bool count_unobserved = false;   ///< also count unobserved voxels (off: paper, active_grasp)
+  /// Memory for remembered ray traversals (see InformationGain); 0 turns the cache off.
+  std::size_t ray_cache_bytes = std::size_t{256} << 20;
 
   /// planner.ray_stride_px, planner.hemisphere_radius, planner.count_unobserved.
   static InformationGainOptions from_config(const Config& config);
@@ -70,11 +78,22 @@ struct GainResult {
 /// count_unobserved), G_g = counted / |W| (|W| = all grid voxels), G_s = counted inside the box /
 /// |box| (0 when the box is empty), G = (1 - alpha) G_g + alpha G_s.
 ///
+/// Ray cache: the voxels a ray passes through depend only on the camera pose and the grid, not on
+/// the map, and a trial scores the same candidate poses at every decision. The first visible_set()
+/// of a pose keeps the linear indices of the voxels each ray visits; later calls for a
+/// bit-identical pose walk those lists instead of stepping the traversal again (a ray that now
+/// passes where it stopped before is traversed on from there, once). Results are the same with and
+/// without the cache. Poses are remembered until `ray_cache_bytes` is used up; later new poses are
+/// cast directly.
+///
 /// Not thread safe (scratch buffers); use one instance per thread.
 class InformationGain {
  public:
   InformationGain(const GridSpec& grid, const PinholeIntrinsics& K,
                   InformationGainOptions options = InformationGainOptions());
+  ~InformationGain();
+  InformationGain(InformationGain&&) noexcept;
+  InformationGain& operator=(InformationGain&&) noexcept;
 
   const VoxelRayCaster& caster() const { return caster_; }
   const InformationGainOptions& options() const { return options_; }
@@ -88,6 +107,12 @@ class InformationGain {
   /// Evaluator on the current map.
   ViewGain evaluate(const VisibleSet& visible, const VoxelBox& box, double alpha) const;
 
+  /// Poses in the ray cache and the bytes they take.
+  std::size_t cached_views() const { return cache_.size(); }
+  std::size_t cached_bytes() const;
+  /// Forgets the remembered traversals.
+  void clear_ray_cache();
+
   /// set_map, then visible_set + evaluate for each view, and the argmax.
   GainResult evaluate_views(const perception::TsdfVolume& tsdf, const std::vector<Pose>& views,
                             const VoxelBox& box, double alpha);
@@ -100,10 +125,33 @@ class InformationGain {
   PinholeIntrinsics K_;
   InformationGainOptions options_;
   VoxelRayCaster caster_;
+  // One traced ray of a remembered pose: the voxels the sensor model visited on it, as linear
+  // indices (16 bits when the grid has at most 2^16 voxels, 32 otherwise) at [begin, end) of the
+  // arena seen as an index array. A ray the stop rule ended is kept as that prefix; if a later map
+  // lets it pass, it is traversed again and kept to the grid exit (`complete`).
+  struct CachedRay {
+    std::uint32_t begin = 0, end = 0;
+    std::uint32_t ray = 0;  // index into caster_.camera_rays()
+    std::uint32_t complete = 0;
+  };
+  struct CachedPose {
+    std::size_t rays_offset = 0;  // bytes from the arena's base to its CachedRay array
+    std::uint32_t count = 0;
+  };
+  using PoseKey = std::array<double, 12>;
+  template <class Index>
+  void walk(const Pose& T_world_camera, std::uint8_t informative, const CachedPose& pose,
+            VisibleSet* out);
+  template <class Index>
+  void cast(const Pose& T_world_camera, std::uint8_t informative, bool record, VisibleSet* out);
+
   std::vector<std::uint8_t> state_;
   std::vector<std::uint64_t> seen_;  // bitset over voxels, cleared per view
   std::size_t reserve_ = 4096;       // capacity hint for the next visible set
   bool has_map_ = false;
+  std::unique_ptr<RayArena> arena_;  // made at the first pose remembered
+  std::map<PoseKey, CachedPose> cache_;
+  std::vector<CachedRay> scratch_rays_;  // a pose's rays while it is cast, reused
 };
 
 /// Argmax with the lowest index on ties; -1 for an empty list.
