@@ -22,6 +22,7 @@
 
 #include <ode/ode.h>
 
+#include "nbvgrasp/backends/backend_bodies.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
@@ -180,7 +181,7 @@ struct Body {
 
 enum class ArmMode { kPosition, kVelocity };
 
-class OdeBackend final : public sim::PhysicsBackend {
+class OdeBackend final : public BackendBodies {
  public:
   explicit OdeBackend(const sim::BackendSetup& setup);
   ~OdeBackend() override;
@@ -202,39 +203,12 @@ class OdeBackend final : public sim::PhysicsBackend {
   void step(double duration) override;
   double time() const override { return time_; }
   double time_step() const override { return dt_; }
-  bool healthy() const override { return health_.empty(); }
-  std::string health_message() const override { return health_; }
 
-  const std::vector<BodyInfo>& bodies() const override { return infos_; }
-  int num_objects() const override { return static_cast<int>(object_bodies_.size()); }
-  BodyHandle table_body() const override { return table_; }
-  BodyHandle object_body(int i) const override {
-    if (i < 0 || i >= num_objects())
-      throw InputError("object index " + std::to_string(i) + " out of range [0, " +
-                       std::to_string(num_objects()) + ")");
-    return object_bodies_[i];
-  }
   Pose body_pose(BodyHandle h) const override;
   Eigen::Vector3d body_linear_velocity(BodyHandle h) const override;
   Eigen::Vector3d body_angular_velocity(BodyHandle h) const override;
   void set_object_pose(int i, const Pose& T) override;
 
-  bool has_robot() const override { return model_ != nullptr; }
-  BodyHandle link_body(int link) const override {
-    require_robot();
-    if (link < 1 || link > 7)
-      throw InputError("link " + std::to_string(link) + " out of range 1..7");
-    return link_bodies_[link - 1];
-  }
-  BodyHandle hand_body() const override {
-    require_robot();
-    return hand_;
-  }
-  BodyHandle finger_body(int f) const override {
-    require_robot();
-    if (f < 0 || f > 1) throw InputError("finger " + std::to_string(f) + " must be 0 or 1");
-    return fingers_[f];
-  }
   sim::ArmJoints joint_positions() const override;
   sim::ArmJoints joint_velocities() const override;
   void command_joint_positions(const sim::ArmJoints& q) override;
@@ -261,9 +235,6 @@ class OdeBackend final : public sim::PhysicsBackend {
   double finger_position(int f) const {
     return finger_offset_ + dJointGetSliderPosition(sliders_[f]);
   }
-  void require_robot() const {
-    if (!model_) throw InputError("this physics backend was built without a robot");
-  }
   const Body& body(BodyHandle h) const {
     if (h < 0 || h >= static_cast<int>(bodies_.size()))
       throw InputError("body handle " + std::to_string(h) + " out of range");
@@ -278,11 +249,9 @@ class OdeBackend final : public sim::PhysicsBackend {
   void check_health();
 
   sim::BackendSetup setup_copy_;
-  const robot::PandaModel* model_ = nullptr;
   PhysicsConfig cfg_;
   double dt_ = 0.001;
   double time_ = 0.0;
-  std::string health_;
   unsigned long rand_seed_ = 0;  // ODE's constraint-reordering generator state for this instance
 
   dWorldID world_ = nullptr;
@@ -290,18 +259,12 @@ class OdeBackend final : public sim::PhysicsBackend {
   dJointGroupID contact_group_ = nullptr;
 
   std::vector<Body> bodies_;
-  std::vector<BodyInfo> infos_;
   std::map<dGeomID, BodyHandle> geom_owner_;
   std::map<dGeomID, const ode_internal::TableContactMesh*> table_contact_mesh_;  // object geoms
   std::vector<dGeomID> geoms_;
   std::deque<MeshData> meshes_;
-  BodyHandle table_ = kNoBody;
-  std::vector<BodyHandle> object_bodies_;
 
   // Robot.
-  std::array<BodyHandle, 7> link_bodies_{};
-  BodyHandle hand_ = kNoBody;
-  std::array<BodyHandle, 2> fingers_{kNoBody, kNoBody};
   std::array<dJointID, 7> hinges_{};
   std::array<dJointID, 2> sliders_{};
   sim::ArmJoints q_reference_ =
@@ -328,7 +291,8 @@ class OdeBackend final : public sim::PhysicsBackend {
   std::vector<sim::Contact> contacts_;
 };
 
-OdeBackend::OdeBackend(const sim::BackendSetup& setup) : model_(setup.robot), cfg_(setup.physics) {
+OdeBackend::OdeBackend(const sim::BackendSetup& setup)
+    : BackendBodies(setup.robot), cfg_(setup.physics) {
   if (!setup.scene || !setup.catalog)
     throw InputError("physics backend: setup needs a scene and a catalog");
   dt_ = cfg_.time_step;

@@ -28,6 +28,7 @@
 #include <Simbody.h>
 #include <Eigen/Eigenvalues>
 
+#include "nbvgrasp/backends/backend_bodies.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
@@ -813,7 +814,7 @@ class DriveForce : public SimTK::Force::Custom::Implementation {
   const SimbodyBackend* owner_;
 };
 
-class SimbodyBackend final : public sim::PhysicsBackend {
+class SimbodyBackend final : public BackendBodies {
  public:
   SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOptions& options);
   SimbodyBackend(const SimbodyBackend&) = delete;
@@ -835,18 +836,7 @@ class SimbodyBackend final : public sim::PhysicsBackend {
   void step(double duration) override;
   double time() const override { return static_cast<double>(steps_) * dt_; }
   double time_step() const override { return dt_; }
-  bool healthy() const override { return health_.empty(); }
-  std::string health_message() const override { return health_; }
 
-  const std::vector<BodyInfo>& bodies() const override { return infos_; }
-  int num_objects() const override { return static_cast<int>(object_bodies_.size()); }
-  BodyHandle table_body() const override { return table_; }
-  BodyHandle object_body(int i) const override {
-    if (i < 0 || i >= num_objects())
-      throw InputError("object index " + std::to_string(i) + " out of range [0, " +
-                       std::to_string(num_objects()) + ")");
-    return object_bodies_[i];
-  }
   Pose body_pose(BodyHandle h) const override {
     return from_transform(body(h).mobod.getBodyTransform(state()));
   }
@@ -858,22 +848,6 @@ class SimbodyBackend final : public sim::PhysicsBackend {
   }
   void set_object_pose(int i, const Pose& T) override;
 
-  bool has_robot() const override { return model_ != nullptr; }
-  BodyHandle link_body(int link) const override {
-    require_robot();
-    if (link < 1 || link > 7)
-      throw InputError("link " + std::to_string(link) + " out of range 1..7");
-    return link_bodies_[link - 1];
-  }
-  BodyHandle hand_body() const override {
-    require_robot();
-    return hand_;
-  }
-  BodyHandle finger_body(int f) const override {
-    require_robot();
-    if (f < 0 || f > 1) throw InputError("finger " + std::to_string(f) + " must be 0 or 1");
-    return fingers_[f];
-  }
   sim::ArmJoints joint_positions() const override;
   sim::ArmJoints joint_velocities() const override;
   void command_joint_positions(const sim::ArmJoints& q) override;
@@ -913,9 +887,6 @@ class SimbodyBackend final : public sim::PhysicsBackend {
   void build_objects(const sim::Scene& scene, const ObjectCatalog& catalog);
   void build_robot();
   void place_robot(SimTK::State& s, const sim::ArmJoints& q, double finger_opening);
-  void require_robot() const {
-    if (!model_) throw InputError("this physics backend was built without a robot");
-  }
   const Body& body(BodyHandle h) const {
     if (h < 0 || h >= static_cast<int>(bodies_.size()))
       throw InputError("body handle " + std::to_string(h) + " out of range");
@@ -932,11 +903,9 @@ class SimbodyBackend final : public sim::PhysicsBackend {
 
   sim::BackendSetup setup_;
   SimbodyOptions options_;
-  const robot::PandaModel* model_ = nullptr;
   PhysicsConfig cfg_;
   double dt_ = 0.001;
   long steps_ = 0;
-  std::string health_;
   double object_friction_ =
       1.0;  // per-material coefficients whose harmonic means give the pair values
   double table_friction_ = 1.0;
@@ -951,16 +920,10 @@ class SimbodyBackend final : public sim::PhysicsBackend {
   std::unique_ptr<SimTK::CPodesIntegrator> integ_;
 
   std::vector<Body> bodies_;
-  std::vector<BodyInfo> infos_;
   std::map<int, BodyHandle> handle_of_mobod_;  // MobilizedBodyIndex -> handle
-  BodyHandle table_ = kNoBody;
-  std::vector<BodyHandle> object_bodies_;
   std::vector<SimTK::MobilizedBody::Free> objects_;
 
   // Robot.
-  std::array<BodyHandle, 7> link_bodies_{};
-  BodyHandle hand_ = kNoBody;
-  std::array<BodyHandle, 2> fingers_{kNoBody, kNoBody};
   std::array<SimTK::MobilizedBody::Pin, 7> pins_;
   std::array<SimTK::MobilizedBody::Slider, 2> sliders_;
   sim::ArmJoints damping_ = sim::ArmJoints::Zero();  // servo damping (N m s/rad)
@@ -1001,9 +964,9 @@ void DriveForce::calcForce(const SimTK::State& state,
 }
 
 SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOptions& options)
-    : setup_(setup),
+    : BackendBodies(setup.robot),
+      setup_(setup),
       options_(options),
-      model_(setup.robot),
       cfg_(setup.physics),
       matter_(system_),
       forces_(system_),
