@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "config_options.hpp"
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/npy.hpp"
@@ -28,8 +29,7 @@ struct EvalOptions {
   std::string scene;
   std::string map;
   std::string prefix;  // empty: the one <prefix>_tsdf.npy in the map directory
-  std::string config;
-  std::vector<std::string> overrides;
+  ConfigOptions config;
   std::string catalog;
   std::string meshes = "render";
   int target_label = 0;
@@ -75,8 +75,7 @@ std::vector<T> read_grid(const std::string& path, int n) {
 }
 
 void run_eval(const EvalOptions& o, const GlobalOptions& g) {
-  Config config = o.config.empty() ? Config{} : load_config(o.config);
-  for (const auto& assignment : o.overrides) apply_override(&config, assignment);
+  Config config = o.config.load(g);
   config.validate();
   if (o.meshes != "render" && o.meshes != "collision")
     throw InputError("--meshes: expected render or collision, got '" + o.meshes + "'");
@@ -165,10 +164,7 @@ void register_eval_command(CLI::App& app, const GlobalOptions& global) {
       ->required();
   cmd->add_option("--prefix", opts->prefix,
                   "File prefix of the map (default: the only one in --map)");
-  cmd->add_option("--config", opts->config,
-                  "YAML configuration giving the grid and truncation (default: built-in)");
-  cmd->add_option("--set", opts->overrides,
-                  "Override a config key, section.key=value (repeatable)");
+  opts->config.add(cmd);  // the grid and the truncation distance come from it
   cmd->add_option("--catalog", opts->catalog,
                   "catalog.json (default: <data>/objects/catalog.json)");
   cmd->add_option("--meshes", opts->meshes, "Ground-truth meshes: render | collision")

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "config_options.hpp"
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/geometry.hpp"
@@ -25,10 +26,9 @@ struct RenderOptions {
   std::string scene;
   std::string view = "initial";
   std::string out;
-  std::string config;
+  ConfigOptions config;
   std::string catalog;
   std::string noise;  // empty: camera.depth_noise of the config
-  std::vector<std::string> overrides;
   std::uint64_t seed = 0;
   bool seed_given = false;
 };
@@ -89,8 +89,7 @@ std::string camera_yaml(const sim::RgbdFrame& frame, double near, double far,
 }
 
 void run_render(const RenderOptions& o, const GlobalOptions& g) {
-  Config config = o.config.empty() ? Config{} : load_config(o.config);
-  for (const auto& assignment : o.overrides) apply_override(&config, assignment);
+  Config config = o.config.load(g);
   config.validate();
   const std::string noise = o.noise.empty() ? config.camera.depth_noise : o.noise;
   sim::check_depth_noise_model(noise);
@@ -167,10 +166,7 @@ void register_render_command(CLI::App& app, const GlobalOptions& global) {
                    "down, z forward)")
       ->capture_default_str();
   render->add_option("--out", opts->out, "Output directory (created if missing)")->required();
-  render->add_option("--config", opts->config,
-                     "YAML configuration (default: built-in = data/configs/paper.yaml)");
-  render->add_option("--set", opts->overrides,
-                     "Override a config key, section.key=value (repeatable)");
+  opts->config.add(render);
   render->add_option("--catalog", opts->catalog,
                      "catalog.json (default: <data>/objects/catalog.json)");
   render->add_option("--noise", opts->noise,
