@@ -259,8 +259,13 @@ class OdeBackend final : public BackendBodies {
   dJointGroupID contact_group_ = nullptr;
 
   std::vector<Body> bodies_;
-  std::map<dGeomID, BodyHandle> geom_owner_;
-  std::map<dGeomID, const ode_internal::TableContactMesh*> table_contact_mesh_;  // object geoms
+  // What the collision callback needs to know of a geom, reached through dGeomGetData (addresses
+  // stay put in a deque).
+  struct GeomInfo {
+    BodyHandle owner = kNoBody;
+    const ode_internal::TableContactMesh* table_mesh = nullptr;  // object meshes: table contacts
+  };
+  std::deque<GeomInfo> geom_infos_;
   std::vector<dGeomID> geoms_;
   std::deque<MeshData> meshes_;
 
@@ -344,7 +349,9 @@ BodyHandle OdeBackend::add_body(BodyKind kind, const std::string& name, int inde
 void OdeBackend::add_geom(dGeomID g, BodyHandle h, unsigned long category, unsigned long collide) {
   dGeomSetCategoryBits(g, category);
   dGeomSetCollideBits(g, collide);
-  geom_owner_[g] = h;
+  GeomInfo& info = geom_infos_.emplace_back();
+  info.owner = h;
+  dGeomSetData(g, &info);
   geoms_.push_back(g);
 }
 
@@ -382,10 +389,10 @@ void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& cat
     const BodyHandle h =
         add_body(BodyKind::kObject, so.id, static_cast<int>(i), b, translation(-info.com));
     dGeomID g = dCreateTriMesh(space_, it->second->data, nullptr, nullptr, nullptr);
-    table_contact_mesh_[g] = it->second->table.get();
     dGeomSetBody(g, b);
     if (!info.com.isZero()) set_geom_offset(g, translation(-info.com));
     add_geom(g, h, kObjectBit, kTableBit | kObjectBit | kRobotBit);
+    geom_infos_.back().table_mesh = it->second->table.get();
     object_bodies_.push_back(h);
     enable_sleeping(b);
   }
@@ -703,8 +710,10 @@ void OdeBackend::near_callback(void* data, dGeomID o1, dGeomID o2) {
 }
 
 void OdeBackend::on_near(dGeomID o1, dGeomID o2) {
-  BodyHandle h1 = geom_owner_.at(o1);
-  BodyHandle h2 = geom_owner_.at(o2);
+  const GeomInfo* g1 = static_cast<const GeomInfo*>(dGeomGetData(o1));
+  const GeomInfo* g2 = static_cast<const GeomInfo*>(dGeomGetData(o2));
+  BodyHandle h1 = g1->owner;
+  BodyHandle h2 = g2->owner;
   if (h1 == h2) return;
   // Nothing awake in the pair (sleeping objects, the static table): ODE would not simulate its
   // contact joints, so they are not made either.
@@ -713,13 +722,13 @@ void OdeBackend::on_near(dGeomID o1, dGeomID o2) {
   // Keep the static table second so that feedback f1 always refers to a real body.
   if (h1 == table_) {
     std::swap(o1, o2);
+    std::swap(g1, g2);
     std::swap(h1, h2);
   }
   dContact contact[kMaxContactsPerPair];
   int n;
-  const auto table_mesh = h2 == table_ ? table_contact_mesh_.find(o1) : table_contact_mesh_.end();
-  if (table_mesh != table_contact_mesh_.end())
-    n = table_mesh->second->collide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
+  if (h2 == table_ && g1->table_mesh)
+    n = g1->table_mesh->collide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
   else
     n = dCollide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
   if (n <= 0) return;
