@@ -154,7 +154,7 @@ void register_experiment_command(CLI::App& app, const GlobalOptions& global) {
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", opts->out, "Output folder: <name>.jsonl (or <name>.shard-k-of-N.jsonl) and scenes/");
-  cmd->add_option("--jobs", opts->jobs, "Trials run in parallel (threads)")->capture_default_str();
+  cmd->add_option("--jobs", opts->jobs, "Trials run in parallel (worker processes)")->capture_default_str();
   cmd->add_option("--shard", opts->shard, "Run shard k of N: every trial whose index % N == k-1")
       ->capture_default_str();
   cmd->add_option("--limit", opts->limit, "Run at most this many of the pending trials, then stop");

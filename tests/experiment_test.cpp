@@ -404,6 +404,50 @@ TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerial) {
   EXPECT_EQ(records_by_key({dir / "tiny.jsonl"}), reference());
 }
 
+// --jobs runs trials in worker processes: the trials of a two-job run run in two processes other
+// than the caller (each writes its pid from the settle hook).
+TEST(ExperimentRun, TwoJobsRunTheTrialsInTwoWorkerProcesses) {
+  const fs::path dir = scratch_dir("jobs2_pids");
+  ExperimentOptions o;
+  o.out_dir = (dir / "out").string();
+  o.jobs = 2;
+  o.after_settle = [dir](const std::string&, PhysicsBackend&) {
+    std::ofstream(dir / ("pid-" + std::to_string(::getpid())));
+  };
+  ASSERT_EQ(run_experiment(tiny_spec(), catalog(), panda(), o).run, 6u);
+  std::set<std::string> pids;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().rfind("pid-", 0) == 0) pids.insert(e.path().filename().string());
+  EXPECT_EQ(pids.size(), 2u);
+  EXPECT_FALSE(pids.count("pid-" + std::to_string(::getpid())));
+  EXPECT_EQ(records_by_key({dir / "out" / "tiny.jsonl"}), reference());
+}
+
+// A worker process that dies in a trial (here: killed from inside it) leaves an "error" record for
+// that trial saying so; the other workers' trials are recorded as usual and the run goes on.
+TEST(ExperimentRun, WorkerThatDiesLeavesAnErrorRecordAndTheRunGoesOn) {
+  const ExpandedExperiment ex = expand_experiment(tiny_spec(), catalog());
+  const std::string doomed = ex.trials[1].key;
+  const fs::path dir = scratch_dir("jobs2_crash");
+  ExperimentOptions o;
+  o.out_dir = dir.string();
+  o.jobs = 2;
+  o.after_settle = [doomed](const std::string& key, PhysicsBackend&) {
+    if (key == doomed) ::raise(SIGKILL);
+  };
+  const ExperimentSummary s = run_experiment(tiny_spec(), catalog(), panda(), o);
+  EXPECT_EQ(s.run, 6u);
+  EXPECT_EQ(s.errors, 1u);
+  const auto records = records_by_key({dir / "tiny.jsonl"});
+  ASSERT_EQ(records.size(), 6u);
+  const json j = json::parse(records.at(doomed));
+  EXPECT_EQ(j.at("outcome"), "error");
+  EXPECT_NE(j.at("message").get<std::string>().find("killed by signal 9"), std::string::npos)
+      << j.at("message");
+  for (const auto& [key, record] : records)
+    if (key != doomed) EXPECT_EQ(record, reference().at(key)) << key;
+}
+
 // The same on the second engine (Simbody keeps per-instance state and must not share any between
 // the workers): two Simbody trials, serial and on two jobs, give the same records.
 TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerialOnSimbody) {

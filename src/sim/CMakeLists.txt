@@ -13,5 +13,6 @@ nbvgrasp_add_module(sim
     scene.cpp
     scene_generator.cpp
     trial.cpp
+    worker_processes.cpp
   DEPS nbvgrasp_core nbvgrasp_robot nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_eval
-  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs opencv_imgproc ${NBVGRASP_YAML_TARGET})
+  PRIVATE_DEPS TBB::tbb nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs opencv_imgproc ${NBVGRASP_YAML_TARGET})

@@ -16,9 +16,10 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <utility>
 #include <set>
 #include <sstream>
-#include <thread>
 #include <unordered_set>
 
 #include <nlohmann/json.hpp>
@@ -34,6 +35,7 @@
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene_generator.hpp"
 #include "nbvgrasp/sim/trial.hpp"
+#include "worker_processes.hpp"
 
 namespace nbvgrasp::sim {
 namespace {
@@ -718,71 +720,83 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
 
   SceneProvider scenes(spec, ex, catalog, options.out_dir);
   eval::MeshQueryCache mesh_cache;
-  // Workers take the pending trials in order; the output lock serialises appends and progress.
-  std::mutex out_mutex;
+  // Trials are handed out in order; one writer appends the records and reports progress.
   std::size_t next = 0;
   std::string write_error;
   ExperimentProgress progress;
   progress.total = pending.size();
   progress.skipped = summary.skipped;
   const auto start = std::chrono::steady_clock::now();
-  auto take = [&]() -> const TrialSpec* {
-    std::lock_guard<std::mutex> lock(out_mutex);
-    if (!write_error.empty() || next >= pending.size()) return nullptr;
-    if (options.stop && options.stop->load()) return nullptr;
-    return pending[next++];
+  auto take = [&]() -> std::optional<std::size_t> {
+    if (!write_error.empty() || next >= pending.size()) return std::nullopt;
+    if (options.stop && options.stop->load()) return std::nullopt;
+    return next++;
   };
-  auto worker = [&]() {
-    while (const TrialSpec* t = take()) {
-      std::string line, outcome;
-      std::string scene_name = ex.scenes[t->scene].id;
-      try {
-        const Scene& scene = scenes.get(t->scene);
-        scene_name = scene.name;
-        TrialOptions topt;
-        topt.seed = t->seed;
-        topt.metrics = spec.metrics;
-        topt.believed_T_flange_camera = options.believed_T_flange_camera;
-        topt.mesh_cache = &mesh_cache;
-        if (options.after_settle)
-          topt.after_settle = [&options, t](PhysicsBackend& b) { options.after_settle(t->key, b); };
-        const TrialResult r = run_trial(scene, catalog, robot, t->config, topt);
-        line = trial_record(spec, *t, trial_result_to_json(r));
-        outcome = to_string(r.outcome);
-      } catch (const std::exception& e) {
-        line = error_record(spec, *t, scene_name, e.what());
-        outcome = "error";
-      }
-      std::lock_guard<std::mutex> lock(out_mutex);
-      if (!write_error.empty()) return;
-      try {
-        write_all(fd, line + "\n", path);
-        if (options.fsync && ::fsync(fd) != 0) throw InputError(path + ": fsync failed: " + errno_text());
-      } catch (const Error& e) {
-        write_error = e.what();
-        return;
-      }
-      ++summary.run;
-      ++progress.done;
-      if (outcome == "success") ++progress.success;
-      else if (outcome == "abort") ++progress.abort;
-      else if (outcome == "grasp-failure") ++progress.grasp_failure;
-      else if (outcome == "physics-error") ++progress.physics_error;
-      else ++progress.error;
-      progress.last_key = t->key;
-      progress.last_outcome = outcome;
-      progress.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      if (options.on_progress) options.on_progress(progress);
+  // One trial: its record line and outcome (never throws: a failure is an "error" record).
+  auto run_one = [&](const TrialSpec& t) -> std::pair<std::string, std::string> {
+    std::string scene_name = ex.scenes[t.scene].id;
+    try {
+      const Scene& scene = scenes.get(t.scene);
+      scene_name = scene.name;
+      TrialOptions topt;
+      topt.seed = t.seed;
+      topt.metrics = spec.metrics;
+      topt.believed_T_flange_camera = options.believed_T_flange_camera;
+      topt.mesh_cache = &mesh_cache;
+      if (options.after_settle)
+        topt.after_settle = [&options, &t](PhysicsBackend& b) { options.after_settle(t.key, b); };
+      const TrialResult r = run_trial(scene, catalog, robot, t.config, topt);
+      return {trial_record(spec, t, trial_result_to_json(r)), to_string(r.outcome)};
+    } catch (const std::exception& e) {
+      return {error_record(spec, t, scene_name, e.what()), "error"};
     }
+  };
+  auto record = [&](const TrialSpec& t, const std::string& line, const std::string& outcome) {
+    if (!write_error.empty()) return;
+    try {
+      write_all(fd, line + "\n", path);
+      if (options.fsync && ::fsync(fd) != 0) throw InputError(path + ": fsync failed: " + errno_text());
+    } catch (const Error& e) {
+      write_error = e.what();
+      return;
+    }
+    ++summary.run;
+    ++progress.done;
+    if (outcome == "success") ++progress.success;
+    else if (outcome == "abort") ++progress.abort;
+    else if (outcome == "grasp-failure") ++progress.grasp_failure;
+    else if (outcome == "physics-error") ++progress.physics_error;
+    else ++progress.error;
+    progress.last_key = t.key;
+    progress.last_outcome = outcome;
+    progress.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (options.on_progress) options.on_progress(progress);
   };
   const int jobs = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(options.jobs),
                                                           std::max<std::size_t>(pending.size(), 1)));
   if (jobs <= 1) {
-    worker();
+    while (const auto i = take()) {
+      const auto [line, outcome] = run_one(*pending[*i]);
+      record(*pending[*i], line, outcome);
+    }
   } else {
-    std::vector<std::thread> threads;
-    for (int i = 0; i < jobs; ++i) threads.emplace_back(worker);
-    for (auto& th : threads) th.join();
+    // Worker processes (worker_processes.hpp says why not threads). A worker returns
+    // "<outcome>\n<record line>"; this process writes the records in the order they arrive.
+    run_in_worker_processes(
+        jobs,
+        [&](std::size_t i) {
+          const auto [line, outcome] = run_one(*pending[i]);
+          return outcome + "\n" + line;
+        },
+        take,
+        [&](std::size_t i, const std::string& result) {
+          const std::size_t cut = result.find('\n');
+          record(*pending[i], result.substr(cut + 1), result.substr(0, cut));
+        },
+        [&](std::size_t i, const std::string& why) {
+          const TrialSpec& t = *pending[i];
+          record(t, error_record(spec, t, ex.scenes[t.scene].id, why), "error");
+        });
   }
   if (!write_error.empty()) throw InputError(write_error);
   summary.errors = progress.error;

@@ -137,7 +137,9 @@ struct ExperimentProgress {
 
 struct ExperimentOptions {
   std::string out_dir;
-  int jobs = 1;              ///< worker threads, each running whole trials
+  /// Worker processes (forked), each running whole trials; 1 = in this process. Records do not
+  /// depend on it.
+  int jobs = 1;
   Shard shard;
   std::optional<std::size_t> limit;  ///< run at most this many of the pending trials
   bool fsync = false;        ///< fsync the output after every line (survives power loss, slower)
@@ -145,10 +147,10 @@ struct ExperimentOptions {
   std::optional<Pose> believed_T_flange_camera;
   /// Checked before each trial starts; when true no new trial starts (those in flight finish).
   const std::atomic<bool>* stop = nullptr;
-  std::function<void(const ExperimentProgress&)> on_progress;  ///< called under the output lock
+  std::function<void(const ExperimentProgress&)> on_progress;  ///< called in this process
   std::function<void(const std::string&)> on_message;          ///< notes (resume, repair) for people
   /// Fault injection for tests (docs/RELIABILITY.md): called with each trial's key and engine after
-  /// the settle (TrialOptions::after_settle), from the worker running that trial. Null = nothing.
+  /// the settle (TrialOptions::after_settle), in the process running that trial. Null = nothing.
   std::function<void(const std::string& key, PhysicsBackend&)> after_settle;
 };
 
@@ -169,8 +171,10 @@ struct ExperimentSummary {
 /// line of its own file (that trial reruns). Each finished trial is appended as one line
 /// (trial_result_to_json with "experiment", "key" and "sweep" in front) and flushed. A trial that
 /// throws is recorded with outcome "error" and its message. Backends must be registered
-/// (backends::register_builtin_backends()) before this is called. The catalog and robot are shared
-/// read-only by the worker threads.
+/// (backends::register_builtin_backends()) before this is called. With jobs > 1 the calling process
+/// forks that many workers (each with a copy of the catalog and robot) and writes their records as
+/// they arrive; a worker that dies leaves an "error" record for its trial. Call it from a process
+/// whose other threads hold no locks the workers need (in the CLI it runs before any other thread).
 ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog& catalog,
                                  const robot::PandaModel& robot, const ExperimentOptions& options);
 
