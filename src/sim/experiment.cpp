@@ -575,16 +575,17 @@ std::string experiment_output_path(const std::string& out_dir, const std::string
 
 namespace {
 
-// Generated scenes of one run: each made once (by whichever worker needs it first), kept on disk and
-// read back from there, so every policy, sweep value and later run of the experiment sees the same
-// bytes.
+// Generated scenes of one run: each made when a trial first needs it, kept on disk and read back
+// from there, so every policy, sweep value, worker and later run of the experiment sees the same
+// bytes. Worker processes each have their own provider; two that need a new scene at once both
+// generate it (the same bytes, from its seed) and the atomic rename keeps one file.
 class SceneProvider {
  public:
   SceneProvider(const ExperimentSpec& spec, const ExpandedExperiment& ex, const ObjectCatalog& catalog,
                 const std::string& out_dir)
       : spec_(spec), ex_(ex), catalog_(catalog), dir_(out_dir + "/scenes"), slots_(ex.scenes.size()) {
-    // One generator for the run: its search-tree cache is then built once, not once per scene.
-    // generate() is const and the cache is thread safe, so the workers share it.
+    // One generator for the run (per worker process): its search-tree cache is then built once,
+    // not once per scene.
     if (spec.scenes.generated)
       generator_ = std::make_unique<SceneGenerator>(catalog, spec.base, generator_options(spec));
   }
