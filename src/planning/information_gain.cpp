@@ -183,8 +183,9 @@ VisibleSet InformationGain::visible_set(const Pose& T_world_camera) {
         rays * (sizeof(CachedRay) +
                 3 * static_cast<std::size_t>(grid_.resolution()) * (narrow ? 2 : 4)) +
         16;
+    // At most 4 GiB, so that the 32-bit element offsets of CachedRay cannot overflow.
     if (!arena_ && options_.ray_cache_bytes >= worst)
-      arena_ = std::make_unique<RayArena>(options_.ray_cache_bytes);
+      arena_ = std::make_unique<RayArena>(std::min(options_.ray_cache_bytes, std::size_t{1} << 32));
     const bool record = arena_ && arena_->room() >= worst;
     if (narrow)
       cast<std::uint16_t>(T_world_camera, informative, record, &out);

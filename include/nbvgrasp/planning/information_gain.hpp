@@ -27,7 +27,8 @@ struct InformationGainOptions {
   int ray_stride_px = 0;           ///< 0 = about one ray per voxel at working_distance
   double working_distance = 0.45;  ///< R_s, for the automatic stride
   bool count_unobserved = false;   ///< also count unobserved voxels (off: paper, active_grasp)
-  /// Memory for remembered ray traversals (see InformationGain); 0 turns the cache off.
+  /// Memory for remembered ray traversals (see InformationGain), at most 4 GiB; 0 turns the cache
+  /// off.
   std::size_t ray_cache_bytes = std::size_t{256} << 20;
 
   /// planner.ray_stride_px, planner.hemisphere_radius, planner.count_unobserved.
