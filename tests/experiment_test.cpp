@@ -444,8 +444,11 @@ TEST(ExperimentRun, WorkerThatDiesLeavesAnErrorRecordAndTheRunGoesOn) {
   EXPECT_EQ(j.at("outcome"), "error");
   EXPECT_NE(j.at("message").get<std::string>().find("killed by signal 9"), std::string::npos)
       << j.at("message");
-  for (const auto& [key, record] : records)
-    if (key != doomed) EXPECT_EQ(record, reference().at(key)) << key;
+  for (const auto& [key, record] : records) {
+    if (key != doomed) {
+      EXPECT_EQ(record, reference().at(key)) << key;
+    }
+  }
 }
 
 // The same on the second engine (Simbody keeps per-instance state and must not share any between
