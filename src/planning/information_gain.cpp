@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <optional>
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
@@ -12,8 +13,6 @@
 namespace nbvgrasp::planning {
 
 namespace {
-
-using PoseKeyArray = std::array<double, 12>;
 
 constexpr std::uint8_t kPositive = 1, kNegative = 2, kUnobserved = 4;  // as InformationGain's
 
@@ -113,8 +112,9 @@ inline std::int64_t walk_ray(const Index* begin, const Index* end, const std::ui
   return end - begin;
 }
 
-PoseKeyArray pose_key(const Pose& T) {
-  PoseKeyArray key;
+// The cache key of a pose: its 3 x 4 matrix entries, bit for bit.
+std::array<double, 12> pose_key(const Pose& T) {
+  std::array<double, 12> key;
   const Eigen::Matrix<double, 3, 4> m = T.matrix().topRows<3>();
   for (int c = 0; c < 4; ++c)
     for (int r = 0; r < 3; ++r) key[static_cast<std::size_t>(3 * c + r)] = m(r, c);
@@ -170,7 +170,8 @@ VisibleSet InformationGain::visible_set(const Pose& T_world_camera) {
   const std::uint8_t informative =
       options_.count_unobserved ? std::uint8_t{kNegative | kUnobserved} : std::uint8_t{kNegative};
   const bool narrow = grid_.voxel_count() <= (std::size_t{1} << 16);
-  const auto hit = cache_.find(pose_key(T_world_camera));
+  const PoseKey key = pose_key(T_world_camera);
+  const auto hit = cache_.find(key);
   if (hit != cache_.end()) {
     if (narrow)
       walk<std::uint16_t>(T_world_camera, informative, hit->second, &out);
@@ -187,10 +188,10 @@ VisibleSet InformationGain::visible_set(const Pose& T_world_camera) {
     if (!arena_ && options_.ray_cache_bytes >= worst)
       arena_ = std::make_unique<RayArena>(std::min(options_.ray_cache_bytes, std::size_t{1} << 32));
     const bool record = arena_ && arena_->room() >= worst;
-    if (narrow)
-      cast<std::uint16_t>(T_world_camera, informative, record, &out);
-    else
-      cast<std::uint32_t>(T_world_camera, informative, record, &out);
+    const std::optional<CachedPose> remembered =
+        narrow ? cast<std::uint16_t>(T_world_camera, informative, record, &out)
+               : cast<std::uint32_t>(T_world_camera, informative, record, &out);
+    if (remembered) cache_.emplace(key, *remembered);
   }
   reserve_ = std::max(reserve_, out.voxels.size() + out.voxels.size() / 4);
   return out;
@@ -205,6 +206,7 @@ void InformationGain::walk(const Pose& T_world_camera, std::uint8_t informative,
   CachedRay* rays = reinterpret_cast<CachedRay*>(arena_->base() + pose.rays_offset);
   for (std::uint32_t i = 0; i < pose.count; ++i) {
     CachedRay& ray = rays[i];
+    // Loaded per ray on purpose: hoisted out of the loop it measured 15-25 % slower (back to back).
     const Index* base = reinterpret_cast<const Index*>(arena_->base());
     std::uint8_t prev = kUnobserved;
     bool stopped = false;
@@ -230,8 +232,9 @@ void InformationGain::walk(const Pose& T_world_camera, std::uint8_t informative,
 }
 
 template <class Index>
-void InformationGain::cast(const Pose& T_world_camera, std::uint8_t informative, bool record,
-                           VisibleSet* out) {
+std::optional<InformationGain::CachedPose> InformationGain::cast(const Pose& T_world_camera,
+                                                                 std::uint8_t informative,
+                                                                 bool record, VisibleSet* out) {
   const Eigen::Vector3d origin = T_world_camera.translation();
   const Eigen::Matrix3d R = T_world_camera.linear();
   // Rays outside the image rectangle that bounds W's projected corners cannot hit W (valid when
@@ -294,7 +297,7 @@ void InformationGain::cast(const Pose& T_world_camera, std::uint8_t informative,
     scratch_rays_.push_back(ray);
     written += n;
   }
-  if (!record) return;
+  if (!record) return std::nullopt;
   arena_->commit(written * sizeof(Index));
   CachedPose pose;
   pose.rays_offset = arena_->used();
@@ -302,7 +305,7 @@ void InformationGain::cast(const Pose& T_world_camera, std::uint8_t informative,
   std::copy(scratch_rays_.begin(), scratch_rays_.end(),
             reinterpret_cast<CachedRay*>(arena_->top()));
   arena_->commit(scratch_rays_.size() * sizeof(CachedRay));
-  cache_.emplace(pose_key(T_world_camera), pose);
+  return pose;
 }
 
 std::size_t InformationGain::cached_bytes() const { return arena_ ? arena_->used() : 0; }

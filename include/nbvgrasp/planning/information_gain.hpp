@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "nbvgrasp/core/camera.hpp"
@@ -143,8 +144,11 @@ class InformationGain {
   template <class Index>
   void walk(const Pose& T_world_camera, std::uint8_t informative, const CachedPose& pose,
             VisibleSet* out);
+  // Casts every ray of the pose; with `record`, also writes their lists into the arena and returns
+  // the pose's entry for the cache.
   template <class Index>
-  void cast(const Pose& T_world_camera, std::uint8_t informative, bool record, VisibleSet* out);
+  std::optional<CachedPose> cast(const Pose& T_world_camera, std::uint8_t informative, bool record,
+                                 VisibleSet* out);
 
   std::vector<std::uint8_t> state_;
   std::vector<std::uint64_t> seen_;  // bitset over voxels, cleared per view
