@@ -66,6 +66,14 @@ bool recv_all(int fd, void* data, std::size_t n) {
   }
 }
 
+// Waits for a worker that has ended (or is about to) and returns its wait status.
+int reap(pid_t pid) {
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return status;
+}
+
 struct Worker {
   pid_t pid = -1;
   int fd = -1;
@@ -94,12 +102,19 @@ void run_in_worker_processes(int workers, const std::function<std::string(std::s
     for (Worker& w : pool) {
       if (w.fd >= 0) ::close(w.fd);
       w.fd = -1;
-      int status = 0;
-      if (w.pid > 0)
-        while (::waitpid(w.pid, &status, 0) < 0 && errno == EINTR) {
-        }
+      if (w.pid > 0) reap(w.pid);
       w.pid = -1;
     }
+  };
+  // A worker whose channel broke: it is gone; its task in flight is reported as lost.
+  auto lost = [&died](Worker& w) {
+    const int status = reap(w.pid);
+    w.pid = -1;
+    ::close(w.fd);
+    w.fd = -1;
+    const std::size_t task = *w.task;
+    w.task.reset();
+    died(task, exit_text(status));
   };
   for (int i = 0; i < workers; ++i) {
     int sv[2];
@@ -131,14 +146,8 @@ void run_in_worker_processes(int workers, const std::function<std::string(std::s
   auto hand_out = [&](Worker& w) {
     w.task = next();
     const std::uint64_t msg = w.task ? static_cast<std::uint64_t>(*w.task) : kStop;
-    if (!send_all(w.fd, &msg, sizeof msg) && w.task) {
-      // The worker is gone before it got the task: report it as that task's failure.
-      int status = 0;
-      ::waitpid(w.pid, &status, 0);
-      w.pid = -1;
-      died(*w.task, exit_text(status));
-      w.task.reset();
-    }
+    // A worker gone before it got its task: that task is lost with it.
+    if (!send_all(w.fd, &msg, sizeof msg) && w.task) lost(w);
   };
   for (Worker& w : pool) hand_out(w);
   while (true) {
@@ -168,14 +177,7 @@ void run_in_worker_processes(int workers, const std::function<std::string(std::s
         ok = recv_all(w.fd, result.data(), size);
       }
       if (!ok) {
-        int status = 0;
-        while (::waitpid(w.pid, &status, 0) < 0 && errno == EINTR) {
-        }
-        w.pid = -1;
-        ::close(w.fd);
-        w.fd = -1;
-        w.task.reset();
-        died(task, exit_text(status));
+        lost(w);
         continue;
       }
       deliver(task, result);
