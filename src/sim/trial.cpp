@@ -95,7 +95,8 @@ class TrialRunner {
         noise_rng_(make_rng(options.seed, "depth_noise")),
         policy_rng_(make_rng(options.seed, "policy")) {
     config_.validate();
-    if (scene.target_index < 0) throw InputError("scene " + scene.name + ": no target object");
+    if (scene.target_index < 0 || scene.target_index >= static_cast<int>(scene.objects.size()))
+      throw InputError("scene " + scene.name + ": no target object");
     perception::register_builtin_detectors();
     grasp::register_builtin_grasp_detectors();
     for (int i = 1; i <= 7; ++i)
@@ -116,8 +117,7 @@ class TrialRunner {
     const auto start = Clock::now();
     result_.scene = scene_.name;
     result_.target_class = scene_.target_class;
-    if (scene_.target_index >= 0 && scene_.target_index < static_cast<int>(scene_.objects.size()))
-      result_.target_id = scene_.objects[scene_.target_index].id;
+    result_.target_id = scene_.objects[scene_.target_index].id;
     result_.seed = options_.seed;
     result_.backend = config_.physics.backend;
     result_.policy = policy_->name();
