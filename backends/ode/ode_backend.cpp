@@ -834,10 +834,8 @@ void OdeBackend::step(double duration) {
     }
     {
       // QuickStep reorders constraints with ODE's global random generator: give each backend its
-      // own seed state so that a run does not depend on what other instances did. The seed is set
-      // before collision detection too, in case a collider draws from the same generator: then a
-      // backend's steps see the same random sequence whatever ran in this process before or between
-      // them.
+      // own seed state so that a run does not depend on what other instances did. (It is set before
+      // collision detection, though ODE 0.16.2's colliders do not draw from the generator.)
       std::lock_guard<std::mutex> lock(ode_global_mutex());
       dRandSetSeed(rand_seed_);
       collide();
