@@ -14,3 +14,4 @@ nbvgrasp_add_benchmark(bm_planning SOURCES bm_planning.cpp LIBS nbvgrasp_plannin
 nbvgrasp_add_benchmark(bm_physics SOURCES bm_physics.cpp LIBS nbvgrasp_backends nbvgrasp_sim nbvgrasp_robot)
 nbvgrasp_add_benchmark(bm_physics_simbody SOURCES bm_physics_simbody.cpp LIBS nbvgrasp_backends nbvgrasp_sim nbvgrasp_robot)
 nbvgrasp_add_benchmark(bm_calib SOURCES bm_calib.cpp LIBS nbvgrasp_calib)
+nbvgrasp_add_benchmark(bm_loop SOURCES bm_loop.cpp LIBS nbvgrasp_loop nbvgrasp_sim)

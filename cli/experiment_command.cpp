@@ -15,7 +15,7 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/experiment.hpp"
+#include "nbvgrasp/experiment/experiment.hpp"
 
 namespace nbvgrasp::cli {
 namespace {
@@ -58,7 +58,7 @@ std::string duration_text(double s) {
 }
 
 // One updating line on a terminal; one line per trial otherwise (batch logs, Slurm output files).
-void print_progress(const sim::ExperimentProgress& p, bool tty) {
+void print_progress(const experiment::ExperimentProgress& p, bool tty) {
   const double eta = p.done ? p.elapsed_s / p.done * (p.total - p.done) : -1.0;
   constexpr int kWidth = 24;
   const int filled = p.total ? static_cast<int>(kWidth * p.done / p.total) : kWidth;
@@ -79,19 +79,19 @@ void print_progress(const sim::ExperimentProgress& p, bool tty) {
 void run_experiment_command(const ExperimentCliOptions& o, const GlobalOptions& g) {
   backends::register_builtin_backends();
   const ObjectCatalog catalog = ObjectCatalog::load(g.data_dir + "/objects/catalog.json");
-  const sim::ExperimentSpec spec = sim::load_experiment_spec(o.spec, g.data_dir);
-  const sim::Shard shard = sim::parse_shard(o.shard);
+  const experiment::ExperimentSpec spec = experiment::load_experiment_spec(o.spec, g.data_dir);
+  const experiment::Shard shard = experiment::parse_shard(o.shard);
   if (o.jobs < 1) throw InputError("--jobs " + std::to_string(o.jobs) + ": must be at least 1");
 
   if (o.list) {
-    const sim::ExpandedExperiment ex = sim::expand_experiment(spec, catalog);
+    const experiment::ExpandedExperiment ex = experiment::expand_experiment(spec, catalog);
     for (const auto& t : ex.trials)
       if (shard.contains(t.index)) std::cout << t.index << "\t" << t.key << "\n";
     return;
   }
 
   const robot::PandaModel robot(robot::load_robot_description(g.data_dir + "/robots/panda.yaml"));
-  sim::ExperimentOptions options;
+  experiment::ExperimentOptions options;
   options.out_dir = o.out;
   options.jobs = o.jobs;
   options.shard = shard;
@@ -102,7 +102,7 @@ void run_experiment_command(const ExperimentCliOptions& o, const GlobalOptions& 
   options.stop = &g_stop;
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   if (!g.json) {
-    options.on_progress = [tty](const sim::ExperimentProgress& p) { print_progress(p, tty); };
+    options.on_progress = [tty](const experiment::ExperimentProgress& p) { print_progress(p, tty); };
     options.on_message = [](const std::string& m) { std::cerr << m << "\n"; };
   }
   g_stop.store(false);
@@ -110,9 +110,9 @@ void run_experiment_command(const ExperimentCliOptions& o, const GlobalOptions& 
   if (!g.json)
     std::cerr << "experiment " << spec.name << ": backend " << spec.backend << ", shard " << shard.index << "/"
               << shard.count << ", " << o.jobs << " job(s)\n";
-  sim::ExperimentSummary s;
+  experiment::ExperimentSummary s;
   try {
-    s = sim::run_experiment(spec, catalog, robot, options);
+    s = experiment::run_experiment(spec, catalog, robot, options);
   } catch (...) {
     set_stop_handlers(false);
     throw;

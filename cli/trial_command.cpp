@@ -10,7 +10,7 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "nbvgrasp/sim/trial.hpp"
+#include "nbvgrasp/loop/trial.hpp"
 
 namespace nbvgrasp::cli {
 namespace {
@@ -37,7 +37,7 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
   const std::string scene_path = o.scene.empty() ? g.data_dir + "/scenes/occluded_soup_can.json" : o.scene;
   const sim::Scene scene = sim::load_scene(scene_path, catalog);
   const robot::PandaModel robot(robot::load_robot_description(g.data_dir + "/robots/panda.yaml"));
-  sim::TrialOptions options;
+  loop::TrialOptions options;
   options.seed = o.seed;
   options.record_dir = o.record;
   options.metrics = o.metrics;
@@ -52,8 +52,8 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
     out.open(o.out, std::ios::app);
     if (!out) throw InputError(o.out + ": cannot open for appending (does the folder exist and is it writable?)");
   }
-  const sim::TrialResult result = sim::run_trial(scene, catalog, robot, config, options);
-  const std::string line = sim::trial_result_to_json(result);
+  const loop::TrialResult result = loop::run_trial(scene, catalog, robot, config, options);
+  const std::string line = loop::trial_result_to_json(result);
   if (out.is_open()) {
     out << line << "\n" << std::flush;
     if (!out) throw InputError(o.out + ": write failed (disk full?)");
@@ -61,7 +61,7 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
   if (g.json) {
     std::cout << line << "\n";
   } else {
-    std::cout << "outcome: " << sim::to_string(result.outcome) << " (" << result.outcome_type << ")"
+    std::cout << "outcome: " << loop::to_string(result.outcome) << " (" << result.outcome_type << ")"
               << (result.message.empty() ? "" : ": " + result.message) << "\n"
               << "views: " << result.views << ", search time " << result.search_time() << " s (robot "
               << result.robot_time << " s + compute " << result.compute_time << " s)\n";

@@ -26,12 +26,16 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/experiment.hpp"
+#include "nbvgrasp/experiment/experiment.hpp"
+#include "nbvgrasp/loop/trial.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/report.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::experiment {
 namespace {
+
+using namespace ::nbvgrasp::sim;
+using namespace ::nbvgrasp::loop;
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -942,4 +946,4 @@ TEST(Report, CliPrintsTheMarkdownTable) {
 }
 
 }  // namespace
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::experiment

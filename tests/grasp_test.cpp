@@ -704,5 +704,41 @@ TEST(StabilityWindow, ConfigConstructionAndValidation) {
   EXPECT_THROW(StabilityWindow(3, std::nan("")), ConfigError);
 }
 
+TEST(StabilityWindowQualityRule, NeedsTheBestGraspsVoxelInEachOfTheLastTTicks) {
+  const GridSpec grid(Vector3d(0.35, -0.15, -0.05), 0.3, 40);
+  StabilityWindow w(3, grid, 0.7);
+  EXPECT_EQ(w.rule(), StabilityWindow::Rule::kQuality);
+  const Vector3d kA = grid.voxel_center(grid.voxel_of(Vector3d(0.50, 0.00, 0.03)));
+  const Vector3d jitter(0.001, 0.0, 0.0);  // same voxel
+  EXPECT_FALSE(w.update({grasp_at(kA, 0.8)}));
+  EXPECT_FALSE(w.update({grasp_at(kA + jitter, 0.8)}));
+  EXPECT_TRUE(w.update({grasp_at(kA, 0.9)}));
+  EXPECT_EQ(w.support(), 3);
+  // A grasp one voxel away does not support (the position rule's 2-voxel radius would).
+  EXPECT_FALSE(w.update({grasp_at(kA + Vector3d(grid.voxel_size(), 0, 0), 0.9)}));
+  EXPECT_EQ(w.support(), 1);
+}
+
+TEST(StabilityWindowQualityRule, MeanQualityMustExceedTheThreshold) {
+  const GridSpec grid(Vector3d(0.35, -0.15, -0.05), 0.3, 40);
+  StabilityWindow w(2, grid, 0.85);
+  w.update({grasp_at(kA, 0.8)});
+  EXPECT_FALSE(w.update({grasp_at(kA, 0.85)}));  // mean 0.825
+  EXPECT_EQ(w.support(), 2);
+  EXPECT_TRUE(w.update({grasp_at(kA, 0.95)}));   // mean of the last two: 0.9
+}
+
+TEST(StabilityWindowQualityRule, ComesFromTheConfigAndUnknownRulesThrow) {
+  GraspConfig cfg;
+  cfg.stability_rule = "quality";
+  const GridSpec grid(Vector3d(0.35, -0.15, -0.05), 0.3, 40);
+  EXPECT_EQ(StabilityWindow(cfg, grid).rule(), StabilityWindow::Rule::kQuality);
+  cfg.stability_rule = "position";
+  EXPECT_EQ(StabilityWindow(cfg, grid).rule(), StabilityWindow::Rule::kPosition);
+  cfg.stability_rule = "majority";
+  EXPECT_THROW(StabilityWindow(cfg, grid), ConfigError);
+  EXPECT_STREQ(to_string(StabilityWindow::Rule::kQuality), "quality");
+}
+
 }  // namespace
 }  // namespace nbvgrasp::grasp

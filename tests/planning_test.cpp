@@ -314,7 +314,9 @@ TEST(InformationGain, EmptyBoxGivesZeroSemanticGain) {
   const ViewGain g = ig.evaluate(ig.visible_set(m.behind), VoxelBox(), 0.5);
   EXPECT_EQ(g.semantic, 0.0);
   EXPECT_EQ(g.counted_in_box, 0);
-  EXPECT_DOUBLE_EQ(g.combined, 0.5 * g.geometric);
+  // Eq. 4 with B_t empty reduces to G_g (paper section 2.2.3), whatever alpha.
+  EXPECT_DOUBLE_EQ(g.combined, g.geometric);
+  EXPECT_DOUBLE_EQ(ig.evaluate(ig.visible_set(m.behind), VoxelBox(), 1.0).combined, g.geometric);
 }
 
 TEST(InformationGain, UnobservedMapHasNoRearSideGain) {
@@ -765,7 +767,7 @@ TEST_F(PolicyFixture, SemanticWithEmptyBoxFallsBackToTheGeometricTerm) {
   const PolicyDecision d = make_policy("semantic", config)->next_view(ctx);
   for (const auto& g : d.gains) {
     EXPECT_EQ(g.semantic, 0.0);
-    EXPECT_DOUBLE_EQ(g.combined, 0.5 * g.geometric);
+    EXPECT_DOUBLE_EQ(g.combined, g.geometric);
   }
   EXPECT_LT(m.side(d.candidate), 0.0);
   // An unknown class has an empty box as well.
@@ -773,6 +775,22 @@ TEST_F(PolicyFixture, SemanticWithEmptyBoxFallsBackToTheGeometricTerm) {
   other.target_class = "teapot";
   for (const auto& g : make_policy("semantic", config)->next_view(other).gains)
     EXPECT_EQ(g.semantic, 0.0);
+}
+
+TEST_F(PolicyFixture, AlphaOneWithoutDetectionPicksTheSameViewAsAlphaZero) {
+  // With no target voxel G reduces to G_g, so alpha = 1 must not score every candidate 0 and sweep
+  // the list in index order.
+  const TwoObjectMap& m = two_objects();
+  const SemanticGrid nothing(workspace());
+  Rng rng = make_rng(1, "policy");
+  PolicyContext ctx(m.tsdf, nothing, m.candidates, rng);
+  ctx.target_class = "mug";
+  config.planner.alpha = 0.0;
+  const PolicyDecision geo = make_policy("semantic", config)->next_view(ctx);
+  config.planner.alpha = 1.0;
+  const PolicyDecision sem = make_policy("semantic", config)->next_view(ctx);
+  EXPECT_EQ(sem.candidate, geo.candidate);
+  EXPECT_GT(sem.gains[static_cast<std::size_t>(sem.candidate)].combined, 0.0);
 }
 
 TEST_F(PolicyFixture, GeometricBboxCountsOnlyInsideTheGivenBox) {

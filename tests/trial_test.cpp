@@ -1,4 +1,4 @@
-// The closed loop of the paper's Fig. 2 end to end (sim::run_trial), on both engines.
+// The closed loop of the paper's Fig. 2 end to end (loop::run_trial), on both engines.
 
 #include <gtest/gtest.h>
 
@@ -16,10 +16,14 @@
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "nbvgrasp/sim/trial.hpp"
+#include "nbvgrasp/loop/trial.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::loop {
 namespace {
+
+using sim::load_scene;
+using sim::PhysicsBackend;
+using sim::Scene;
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -101,7 +105,7 @@ INSTANTIATE_TEST_SUITE_P(Engines, TrialOnEngine, ::testing::Values("ode", "simbo
 
 // ---- the active loop (ODE) ----
 
-TEST(Trial, SemanticTrialOnTheOccludedSceneMovesAndRecordsEveryView) {
+TEST(Trial, SemanticTrialOnTheOccludedSceneMovesAndRecordsEveryTick) {
   const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), config("ode", "semantic"), {});
   const json j = record_of(r);
   EXPECT_TRUE(typed_outcome(j.at("outcome").get<std::string>())) << j.dump();
@@ -110,45 +114,123 @@ TEST(Trial, SemanticTrialOnTheOccludedSceneMovesAndRecordsEveryView) {
   EXPECT_LE(views, Config().planner.max_views);
   ASSERT_EQ(j.at("view_records").size(), static_cast<std::size_t>(views));
   EXPECT_GT(j.at("robot_time").get<double>(), 0.0);
+  EXPECT_GT(j.at("path_length").get<double>(), 0.0);
   EXPECT_GT(j.at("occlusion").get<double>(), 0.7) << "the shipped occluded scene";
-  // Every move: gains over all candidates logged, a chosen candidate, frames fused on the way.
+  // Every tick but the last re-plans x_d from gains over all candidates; the frames in between are fused.
   for (int i = 0; i + 1 < views; ++i) {
     const json& v = j.at("view_records")[static_cast<std::size_t>(i)];
-    EXPECT_EQ(v.at("decision"), "move");
-    EXPECT_GE(v.at("chosen").get<int>(), 0);
+    EXPECT_EQ(v.at("decision").get<std::string>().rfind("move", 0), 0u) << v.at("decision");
+    ASSERT_FALSE(v.at("x_d").is_null());
+    EXPECT_GE(v.at("x_d").at("candidate").get<int>(), 0);
     EXPECT_FALSE(v.at("gains").empty());
     EXPECT_GT(j.at("view_records")[static_cast<std::size_t>(i + 1)].at("frames").get<int>(), 1);
   }
   ASSERT_EQ(j.at("timing").at("views").size(), static_cast<std::size_t>(views));
 }
 
-TEST(Trial, NoCandidateViewIsVisitedTwice) {
-  // The random policy with few candidates would repeat one within a few draws without the rule.
-  const TrialResult r = exploring_random_trial(6, 8);
-  EXPECT_EQ(r.views, 6);
-  std::set<int> seen;
-  for (const ViewRecord& v : r.view_records)
-    if (v.candidate >= 0) {
-      EXPECT_TRUE(seen.insert(v.candidate).second) << "candidate " << v.candidate;
+TEST(Trial, ViewsAreTicksAtThePolicyRate) {
+  // k ticks at rate r: the k-th tick comes (k - 1) / r s of simulated motion after the first.
+  for (const double rate : {1.0, 4.0}) {
+    Config c = config("ode", "semantic");
+    c.planner.rate_hz = rate;
+    c.planner.max_views = 6;
+    c.grasp.stability_window = 15;  // never stable: the budget ends the trial
+    const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, {});
+    ASSERT_EQ(r.views, 6) << "rate " << rate;
+    for (const TickRecord& v : r.view_records)
+      EXPECT_NEAR(v.time, (v.view - 1) / rate, 0.02) << "rate " << rate << ", tick " << v.view;
+    EXPECT_NEAR(r.robot_time, 5.0 / rate, 0.02);
+    // The camera moves between ticks at (at most) the linear velocity, without stopping.
+    for (std::size_t i = 1; i < r.view_records.size(); ++i) {
+      EXPECT_GT(r.view_records[i].path_length, 0.0) << "tick " << i + 1;
+      EXPECT_LT(r.view_records[i].path_length, 2.2 * c.motion.linear_velocity / rate) << "tick " << i + 1;
     }
+  }
 }
 
-TEST(Trial, EveryPlannedViewIsReachedEvenWhenTheArcCannotBeTracked) {
-  // From the initial view (the arm folded, shoulder joint at its limit) several hemisphere arcs
-  // cannot be tracked; those moves finish in joint space, and every view is reached.
-  const TrialResult r = exploring_random_trial(8, Config().planner.num_candidates);
-  ASSERT_EQ(r.views, 8);
-  int joint_moves = 0;
-  for (std::size_t i = 1; i < r.view_records.size(); ++i) {
-    const ViewRecord& v = r.view_records[i];
-    EXPECT_LT(translation_distance(v.T_world_camera_reached, v.T_world_camera_planned), 0.005)
-        << "view " << v.view << " (" << v.motion_mode << ")";
-    EXPECT_LT(rotation_distance(v.T_world_camera_reached, v.T_world_camera_planned), deg_to_rad(2.0))
-        << "view " << v.view;
-    EXPECT_TRUE(v.motion_mode == "cartesian" || v.motion_mode == "joint") << v.motion_mode;
-    joint_moves += v.motion_mode == "joint" ? 1 : 0;
+TEST(Trial, NoTargetViewIsChosenNearAPoseAlreadyObserved) {
+  const TrialResult r = exploring_random_trial(8, 8);
+  EXPECT_EQ(r.views, 8);
+  const double radius = Config().planner.reached_radius;
+  for (std::size_t i = 0; i < r.view_records.size(); ++i) {
+    const TickRecord& v = r.view_records[i];
+    if (v.target < 0 || !v.replanned) continue;
+    for (std::size_t k = 0; k <= i; ++k)
+      EXPECT_GT(translation_distance(v.T_world_target, r.view_records[k].T_world_camera), radius)
+          << "tick " << v.view << " chose a view within the reached radius of tick " << k + 1;
   }
-  EXPECT_GE(joint_moves, 1) << "this scene and seed exercise the fallback";
+}
+
+TEST(Trial, RandomKeepsItsTargetUntilItIsReached) {
+  // A new random target is drawn only once the camera has reached the current one.
+  Config c = config("ode", "random");
+  c.planner.max_views = 15;
+  c.grasp.stability_window = 15;
+  TrialOptions o;
+  o.seed = 3;
+  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o);
+  ASSERT_EQ(r.views, 15);
+  int new_targets = 0;
+  for (std::size_t i = 1; i < r.view_records.size(); ++i) {
+    const TickRecord& prev = r.view_records[i - 1];
+    const TickRecord& v = r.view_records[i];
+    if (v.target < 0) continue;
+    if (v.replanned) {
+      ++new_targets;
+      EXPECT_LT(translation_distance(v.T_world_camera, prev.T_world_target), c.planner.reached_radius)
+          << "tick " << v.view << " drew a new target before reaching the old one";
+    } else {
+      EXPECT_EQ(v.target, prev.target) << "tick " << v.view;
+    }
+  }
+  EXPECT_GE(new_targets, 1);
+}
+
+TEST(Trial, MultiViewTrialReachesTheStabilityWindowAndExecutes) {
+  // The soup can stands in the open: while the camera moves, valid grasps at the same place are found
+  // in T consecutive ticks, the window is met and the grasp is executed (and holds) in physics.
+  Config c = config("ode", "semantic");
+  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), c, {});
+  const json j = record_of(r);
+  ASSERT_TRUE(r.grasp_executed) << j.dump();
+  EXPECT_GE(r.views, c.grasp.stability_window);
+  EXPECT_LE(r.views, c.planner.max_views);
+  EXPECT_EQ(r.view_records.back().decision.rfind("grasp: stable", 0), 0u) << r.view_records.back().decision;
+  EXPECT_EQ(r.view_records.back().stability_support, c.grasp.stability_window);
+  EXPECT_EQ(r.outcome, TrialOutcome::kSuccess) << r.outcome_type << ": " << r.message;
+}
+
+TEST(Trial, QualityStabilityRuleIsRecordedAndEndsTheTrial) {
+  Config c = config("ode", "semantic");
+  c.grasp.stability_rule = "quality";
+  c.planner.max_views = 8;
+  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), c, {});
+  EXPECT_EQ(record_of(r).at("stability_rule"), "quality");
+  EXPECT_LE(r.views, 8);
+  EXPECT_TRUE(typed_outcome(to_string(r.outcome)));
+}
+
+TEST(Trial, GeometricBboxBoxEnclosesTheSettledTarget) {
+  // The scene file holds the target 3 cm above where it comes to rest: the given box must follow the
+  // settled pose, not the file's.
+  Scene s = scene("simple_three");
+  s.objects[static_cast<std::size_t>(s.target_index)].T_world_object.translation().z() += 0.03;
+  Config c = config("ode", "geometric-bbox");
+  c.planner.max_views = 1;
+  const TrialResult r = run_trial(s, catalog(), panda(), c, {});
+  ASSERT_TRUE(r.given_box.has_value());
+  const GridSpec grid = c.grid();
+  const VoxelBox settled = sim::ground_truth_target_box(s, catalog(), grid, r.T_world_target_settled);
+  EXPECT_EQ(r.given_box->lo, settled.lo);
+  EXPECT_EQ(r.given_box->hi, settled.hi);
+  EXPECT_NE(sim::ground_truth_target_box(s, catalog(), grid).lo.z(), settled.lo.z())
+      << "the test needs a target that moved while settling";
+  // Every vertex of the settled target's render mesh lies inside the box's world bounds.
+  const Aabb world = grid.box_bounds(*r.given_box);
+  const auto& mesh = catalog().render_mesh(s.objects[static_cast<std::size_t>(s.target_index)].id);
+  const Aabb target = mesh.transformed(r.T_world_target_settled).bounds();
+  EXPECT_TRUE((target.min.array() >= world.min.array() - 1e-9).all());
+  EXPECT_TRUE((target.max.array() <= world.max.array() + 1e-9).all());
 }
 
 TEST(Trial, SameInputsGiveTheSameRecordExceptTiming) {
@@ -213,7 +295,7 @@ TEST(Trial, UnknownPolicyBackendOrDetectorThrowsNamingTheRegisteredOnes) {
   EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), config("ode", "oracle-nbv"), {}), NotFoundError);
   EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), config("bullet", "initial"), {}), NotFoundError);
   Config c = config("ode", "initial");
-  c.grasp.detector = "vgn";
+  c.grasp.detector = "no-such-detector";
   EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), c, {}), NotFoundError);
 }
 
@@ -233,4 +315,4 @@ TEST(Trial, SceneWithoutTargetThrowsInputError) {
 }
 
 }  // namespace
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::loop

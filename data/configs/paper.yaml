@@ -43,6 +43,9 @@ planner:
   max_views: 15                 # Table 1
   count_unobserved: false
   ray_stride_px: 0              # 0 = about one ray per voxel at R_s
+  rate_hz: 1.0                  # policy updates (views) per second; inferred from Table 2 (active_grasp: 4)
+  reached_radius: 0.05          # candidates this close (m) to an earlier tick's camera are not chosen again
+  min_gain: 0.0                 # after T ticks, stop exploring when no candidate's gain exceeds this
 
 grasp:
   detector: antipodal
@@ -50,12 +53,13 @@ grasp:
   stability_window: 5           # Table 1: T
   stability_radius_voxels: 2.0
   stability_consecutive: true
+  stability_rule: position      # position | quality (active_grasp's rule)
   friction_coefficient: 0.5
 
 motion:
   linear_velocity: 0.05         # Table 1: 5 cm/s
   angular_velocity: 0.5
-  frame_rate: 4.0               # frames integrated per second while moving
+  frame_rate: 4.0               # frames fused per second while moving (ticks fuse theirs too)
 
 execution:
   pregrasp_distance: 0.05

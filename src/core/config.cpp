@@ -57,12 +57,16 @@ void visit_fields(Config& c, Visitor&& v) {
   v.integer("planner", "max_views", c.planner.max_views, 1, 1000);
   v.boolean("planner", "count_unobserved", c.planner.count_unobserved);
   v.integer("planner", "ray_stride_px", c.planner.ray_stride_px, 0, 1000);
+  v.real("planner", "rate_hz", c.planner.rate_hz, 0.01, 100.0);
+  v.real("planner", "reached_radius", c.planner.reached_radius, 0.0, 1.0);
+  v.real("planner", "min_gain", c.planner.min_gain, 0.0, 1.0);
 
   v.text("grasp", "detector", c.grasp.detector);
   v.real("grasp", "quality_threshold", c.grasp.quality_threshold, 0.0, 1.0);
   v.integer("grasp", "stability_window", c.grasp.stability_window, 1, 1000);
   v.real("grasp", "stability_radius_voxels", c.grasp.stability_radius_voxels, 0.0, 100.0);
   v.boolean("grasp", "stability_consecutive", c.grasp.stability_consecutive);
+  v.choice("grasp", "stability_rule", c.grasp.stability_rule, {"position", "quality"});
   v.real("grasp", "friction_coefficient", c.grasp.friction_coefficient, 0.0, 10.0);
 
   v.real("motion", "linear_velocity", c.motion.linear_velocity, 1e-4, 1.7);

@@ -32,6 +32,14 @@ std::string to_string(GraspRejection rejection) {
   return "unknown";
 }
 
+std::vector<std::pair<std::string, std::size_t>> AntipodalDetector::diagnostics() const {
+  std::vector<std::pair<std::string, std::size_t>> out;
+  for (std::size_t k = 1; k < stats_.outcomes.size(); ++k)
+    if (stats_.outcomes[k] > 0)
+      out.emplace_back(to_string(static_cast<GraspRejection>(k)), stats_.outcomes[k]);
+  return out;
+}
+
 void AntipodalOptions::validate() const {
   auto fail = [](const std::string& field, double value, const std::string& expected) {
     throw ConfigError("antipodal detector: " + field + " = " + std::to_string(value) +

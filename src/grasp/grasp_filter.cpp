@@ -1,5 +1,6 @@
 #include "nbvgrasp/grasp/grasp_filter.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -36,6 +37,16 @@ std::optional<Grasp> GraspFilter::best(const std::vector<Grasp>& grasps, const A
   return best;
 }
 
+StabilityWindow::Rule parse_stability_rule(const std::string& name) {
+  if (name == "position") return StabilityWindow::Rule::kPosition;
+  if (name == "quality") return StabilityWindow::Rule::kQuality;
+  throw ConfigError("grasp.stability_rule: '" + name + "', expected position or quality");
+}
+
+const char* to_string(StabilityWindow::Rule rule) {
+  return rule == StabilityWindow::Rule::kQuality ? "quality" : "position";
+}
+
 StabilityWindow::StabilityWindow(int window, double radius_m, bool consecutive)
     : window_(window), radius_(radius_m), consecutive_(consecutive) {
   if (window < 1)
@@ -45,6 +56,23 @@ StabilityWindow::StabilityWindow(int window, double radius_m, bool consecutive)
                       " m must be finite and >= 0");
 }
 
+StabilityWindow::StabilityWindow(int window, const GridSpec& grid, double quality_threshold)
+    : window_(window), rule_(Rule::kQuality), grid_(grid), quality_threshold_(quality_threshold) {
+  if (window < 1)
+    throw ConfigError("grasp.stability_window: " + std::to_string(window) + " must be at least 1");
+}
+
+StabilityWindow::StabilityWindow(const GraspConfig& config, const GridSpec& grid)
+    : StabilityWindow(config.stability_window, config.stability_radius_voxels * grid.voxel_size(),
+                      config.stability_consecutive) {
+  if (parse_stability_rule(config.stability_rule) == Rule::kQuality) {
+    rule_ = Rule::kQuality;
+    grid_ = grid;
+    quality_threshold_ = config.quality_threshold;
+    consecutive_ = true;
+  }
+}
+
 StabilityWindow::StabilityWindow(const GraspConfig& config, double voxel_size)
     : StabilityWindow(config.stability_window, config.stability_radius_voxels * voxel_size,
                       config.stability_consecutive) {}
@@ -52,31 +80,37 @@ StabilityWindow::StabilityWindow(const GraspConfig& config, double voxel_size)
 void StabilityWindow::reset() {
   views_ = 0;
   support_ = 0;
+  mean_ok_ = true;
   candidate_.reset();
   history_.clear();
 }
 
 bool StabilityWindow::update(const std::vector<Grasp>& valid_grasps) {
   ++views_;
-  std::vector<Eigen::Vector3d> positions;
-  positions.reserve(valid_grasps.size());
+  std::vector<std::pair<Eigen::Vector3d, double>> tick;
+  tick.reserve(valid_grasps.size());
   candidate_.reset();
   for (const Grasp& g : valid_grasps) {
-    positions.push_back(g.position());
+    tick.emplace_back(g.position(), g.quality);
     if (!candidate_ || g.quality > candidate_->quality) candidate_ = g;
   }
-  history_.push_back(std::move(positions));
-  // Consecutive counting never looks further back than T views.
+  history_.push_back(std::move(tick));
+  // Consecutive counting never looks further back than T ticks.
   if (consecutive_)
     while (static_cast<int>(history_.size()) > window_) history_.pop_front();
 
   support_ = 0;
+  mean_ok_ = true;
   if (!candidate_) return false;
+  if (rule_ == Rule::kQuality) {
+    update_quality_rule();
+    return ready();
+  }
   const Eigen::Vector3d c = candidate_->position();
   const double r2 = radius_ * radius_;
   for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
     bool supports = false;
-    for (const Eigen::Vector3d& p : *it)
+    for (const auto& [p, q] : *it)
       if ((p - c).squaredNorm() <= r2) {
         supports = true;
         break;
@@ -87,6 +121,20 @@ bool StabilityWindow::update(const std::vector<Grasp>& valid_grasps) {
       break;
   }
   return ready();
+}
+
+void StabilityWindow::update_quality_rule() {
+  const VoxelIndex cell = grid_->voxel_of(candidate_->position());
+  double sum = 0.0;
+  for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
+    double best = -1.0;
+    for (const auto& [p, q] : *it)
+      if (grid_->voxel_of(p) == cell) best = std::max(best, q);
+    if (best < 0.0) break;
+    ++support_;
+    sum += best;
+  }
+  mean_ok_ = support_ > 0 && sum / support_ > quality_threshold_;
 }
 
 }  // namespace nbvgrasp::grasp

@@ -46,6 +46,7 @@ class SingleViewPolicy : public Policy {
 class RandomPolicy : public Policy {
  public:
   std::string name() const override { return "random"; }
+  bool replans_every_tick() const override { return false; }
   PolicyDecision next_view(const PolicyContext& ctx) override {
     PolicyDecision d;
     if (ctx.candidates.empty()) {

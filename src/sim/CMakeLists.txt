@@ -1,9 +1,9 @@
-# Simulation: scenes, the RGB-D renderer, depth noise and image I/O (OpenCV only inside image_io.cpp).
+# The simulated world and sensor, the physics interface and grasp executor, records and report:
+# scenes, the RGB-D renderer, depth noise and image I/O (OpenCV only inside image_io.cpp).
 nbvgrasp_add_module(sim
   SOURCES
     backend_comparison.cpp
     depth_noise.cpp
-    experiment.cpp
     grasp_executor.cpp
     image_io.cpp
     physics_backend.cpp
@@ -12,7 +12,5 @@ nbvgrasp_add_module(sim
     rgbd_renderer.cpp
     scene.cpp
     scene_generator.cpp
-    trial.cpp
-    worker_processes.cpp
   DEPS nbvgrasp_core nbvgrasp_robot nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_eval
   PRIVATE_DEPS TBB::tbb nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs opencv_imgproc ${NBVGRASP_YAML_TARGET})

@@ -18,7 +18,7 @@
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
-#include "nbvgrasp/sim/trial.hpp"
+#include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::sim {
 namespace {

@@ -329,4 +329,23 @@ void save_scene(const std::string& path, const Scene& scene) {
   if (!out) throw InputError(path + ": write failed");
 }
 
+VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog, const GridSpec& grid,
+                                 const Pose& T_world_target) {
+  if (scene.target_index < 0 || scene.target_index >= static_cast<int>(scene.objects.size()))
+    throw InputError("scene " + scene.name + ": no target object");
+  const SceneObject& target = scene.objects[static_cast<std::size_t>(scene.target_index)];
+  const Aabb box = catalog.render_mesh(target.id).transformed(T_world_target).bounds();
+  VoxelBox out;
+  out.lo = grid.voxel_of(box.min).cwiseMax(VoxelIndex::Zero());
+  out.hi = grid.voxel_of(box.max).cwiseMin(VoxelIndex::Constant(grid.resolution() - 1));
+  return out;
+}
+
+VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog, const GridSpec& grid) {
+  if (scene.target_index < 0 || scene.target_index >= static_cast<int>(scene.objects.size()))
+    throw InputError("scene " + scene.name + ": no target object");
+  return ground_truth_target_box(scene, catalog, grid,
+                                 scene.objects[static_cast<std::size_t>(scene.target_index)].T_world_object);
+}
+
 }  // namespace nbvgrasp::sim

@@ -54,6 +54,15 @@ struct PlannerConfig {
   int max_views = 15;                ///< paper Table 1
   bool count_unobserved = false;     ///< also count unobserved voxels as gain
   int ray_stride_px = 0;             ///< pixel stride of IG rays; 0 = about one ray per voxel at R_s
+  /// Policy updates ("ticks", one view each) per second of the closed loop. 1 Hz is inferred from
+  /// the paper's Table 2 (8.85 views in 8.74 s at 5 cm/s); active_grasp runs 4 Hz.
+  double rate_hz = 1.0;
+  /// Candidates within this distance (m) of the camera at an earlier tick are no longer chosen as
+  /// x_d: the rear-side gain of a pose already observed does not shrink.
+  double reached_radius = 0.05;
+  /// After T ticks, exploration ends when no open candidate has a gain above this (active_grasp's
+  /// min_gain; 0 = only when nothing is left to see).
+  double min_gain = 0.0;
 };
 
 struct GraspConfig {
@@ -62,6 +71,9 @@ struct GraspConfig {
   int stability_window = 5;          ///< T, paper Table 1
   double stability_radius_voxels = 2.0;
   bool stability_consecutive = true; ///< the T supporting views must be consecutive
+  /// position: the same grasp within the radius in T ticks; quality: active_grasp's rule (the best
+  /// grasp's voxel holds a valid grasp in each of the last T ticks, mean quality above tau_q).
+  std::string stability_rule = "position";
   double friction_coefficient = 0.5; ///< friction cone used by the analytic detector
 };
 

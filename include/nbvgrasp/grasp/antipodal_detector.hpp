@@ -133,6 +133,8 @@ class AntipodalDetector : public GraspDetector {
     std::array<std::size_t, 8> outcomes{};
   };
   const Stats& last_stats() const { return stats_; }
+  /// Closing lines of the last detect() rejected per reason (GraspRejection names), nonzero ones.
+  std::vector<std::pair<std::string, std::size_t>> diagnostics() const override;
 
  private:
   AntipodalOptions options_;

@@ -3,6 +3,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "nbvgrasp/core/config.hpp"
@@ -23,6 +24,9 @@ class GraspDetector {
   virtual ~GraspDetector() = default;
   virtual std::vector<Grasp> detect(const perception::TsdfVolume& tsdf) = 0;
   virtual std::string name() const = 0;
+  /// Why the last detect() dropped what it dropped, as (reason, count) pairs with nonzero counts,
+  /// for trial records; empty when the detector keeps no such statistics.
+  virtual std::vector<std::pair<std::string, std::size_t>> diagnostics() const { return {}; }
 };
 
 using GraspDetectorFactory =

@@ -2,6 +2,8 @@
 
 #include <deque>
 #include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "nbvgrasp/core/aabb.hpp"
@@ -36,47 +38,69 @@ class GraspFilter {
 };
 
 /// Stability window T (paper section 2.3, after Breyer et al. 2022): a grasp is executed only after
-/// a valid grasp at (nearly) the same place has been found in T views.
+/// a valid grasp at (nearly) the same place has been found in T policy updates ("ticks").
 ///
-/// Rule: each update() records one view's valid grasps (the output of GraspFilter::filter). The
-/// candidate is the best grasp of the latest view. A view supports the candidate when it holds a
-/// valid grasp whose position is within `radius` of the candidate's. support() counts supporting
-/// views back from the latest one (which always supports itself): with `consecutive` (the default)
-/// the count stops at the first view that does not support, otherwise every recorded view counts.
-/// The grasp is ready when support() >= T. A view without valid grasps has no candidate (not ready)
-/// and, when consecutive, breaks every chain; a jump of the best grasp to a place that earlier
-/// views did not support starts again from 1.
+/// Each update() records one tick's valid grasps (the output of GraspFilter::filter). The
+/// candidate is the best grasp of the latest tick. Two rules (grasp.stability_rule):
+///
+/// - `position` (default): a tick supports the candidate when it holds a valid grasp whose
+///   position is within `radius` of the candidate's. support() counts supporting ticks back from
+///   the latest one (which always supports itself): with `consecutive` (the default) the count
+///   stops at the first tick that does not support, otherwise every recorded tick counts.
+/// - `quality` (active_grasp's policy.py, best_grasp_prediction_is_stable): a tick supports the
+///   candidate when one of its valid grasps lies in the candidate's voxel; the quality kept is the
+///   best there. Ready when the last T ticks all support and their mean quality exceeds tau_q.
+///
+/// The grasp is ready when support() >= T (and, for `quality`, the mean condition holds). A tick
+/// without valid grasps has no candidate (not ready) and, when consecutive, breaks every chain.
 class StabilityWindow {
  public:
-  /// Throws ConfigError when window < 1 or radius is negative or not finite.
+  enum class Rule { kPosition, kQuality };
+
+  /// Position rule. Throws ConfigError when window < 1 or radius is negative or not finite.
   StabilityWindow(int window, double radius_m, bool consecutive = true);
-  /// T = stability_window, radius = stability_radius_voxels * voxel_size, consecutive as
-  /// configured.
+  /// Quality rule on `grid`'s voxels with threshold tau_q for the mean.
+  StabilityWindow(int window, const GridSpec& grid, double quality_threshold);
+  /// From the config: grasp.stability_rule, stability_window, stability_radius_voxels *
+  /// voxel size, stability_consecutive, quality_threshold.
+  StabilityWindow(const GraspConfig& config, const GridSpec& grid);
+  /// Position rule: T = stability_window, radius = stability_radius_voxels * voxel_size.
   StabilityWindow(const GraspConfig& config, double voxel_size);
 
-  /// Records one view; returns ready().
+  /// Records one tick; returns ready().
   bool update(const std::vector<Grasp>& valid_grasps);
-  bool ready() const { return candidate_.has_value() && support_ >= window_; }
-  /// Supporting views of the current candidate (0 when there is none).
+  bool ready() const { return candidate_.has_value() && support_ >= window_ && mean_ok_; }
+  /// Supporting ticks of the current candidate (0 when there is none).
   int support() const { return support_; }
-  /// Best valid grasp of the latest view.
+  /// Best valid grasp of the latest tick.
   const std::optional<Grasp>& candidate() const { return candidate_; }
   int views() const { return views_; }
   int window() const { return window_; }
   double radius() const { return radius_; }
   bool consecutive() const { return consecutive_; }
-  /// Forgets every view.
+  Rule rule() const { return rule_; }
+  /// Forgets every tick.
   void reset();
 
  private:
+  void update_quality_rule();
+
   int window_;
-  double radius_;
-  bool consecutive_;
+  double radius_ = 0.0;
+  bool consecutive_ = true;
+  Rule rule_ = Rule::kPosition;
+  std::optional<GridSpec> grid_;  ///< quality rule only
+  double quality_threshold_ = 0.0;
   int views_ = 0;
   int support_ = 0;
+  bool mean_ok_ = true;
   std::optional<Grasp> candidate_;
-  std::deque<std::vector<Eigen::Vector3d>>
-      history_;  ///< valid grasp positions per view, newest last
+  /// Valid grasps per tick, newest last: position and quality.
+  std::deque<std::vector<std::pair<Eigen::Vector3d, double>>> history_;
 };
+
+/// Parses grasp.stability_rule ("position" | "quality"); throws ConfigError otherwise.
+StabilityWindow::Rule parse_stability_rule(const std::string& name);
+const char* to_string(StabilityWindow::Rule rule);
 
 }  // namespace nbvgrasp::grasp

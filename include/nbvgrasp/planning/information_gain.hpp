@@ -54,7 +54,7 @@ struct ViewGain {
   std::int64_t counted_in_box = 0;  ///< the same restricted to the box
   double geometric = 0.0;           ///< G_g = counted / |W|
   double semantic = 0.0;            ///< G_s = counted_in_box / |B|, 0 for an empty box
-  double combined = 0.0;            ///< G = (1 - alpha) G_g + alpha G_s
+  double combined = 0.0;            ///< G = (1 - alpha) G_g + alpha G_s; G_g when the box is empty
 };
 
 /// All candidates of one decision.
@@ -78,7 +78,8 @@ struct GainResult {
 ///
 /// Evaluator: counted = |{v in R(xi): observed(v) and tsdf(v) < 0}| (plus unobserved voxels when
 /// count_unobserved), G_g = counted / |W| (|W| = all grid voxels), G_s = counted inside the box /
-/// |box| (0 when the box is empty), G = (1 - alpha) G_g + alpha G_s.
+/// |box| (0 when the box is empty), G = (1 - alpha) G_g + alpha G_s, or G = G_g when the box is
+/// empty (the paper: with no detection the combined gain reduces to the geometric one).
 ///
 /// Ray cache: the voxels a ray passes through depend only on the camera pose and the grid, not on
 /// the map, and a trial scores the same candidate poses at every decision. The first visible_set()

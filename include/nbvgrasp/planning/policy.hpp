@@ -61,6 +61,9 @@ class Policy {
   virtual StartView start_view() const { return StartView::kInitial; }
   /// Whether the policy needs PolicyContext::given_box (the ground-truth target box).
   virtual bool needs_given_box() const { return false; }
+  /// Whether the closed loop asks for a new target view at every policy update (the information
+  /// gain policies) or only once the camera has reached the current one (`random`).
+  virtual bool replans_every_tick() const { return true; }
 };
 
 using PolicyFactory = std::function<std::unique_ptr<Policy>(const Config&)>;

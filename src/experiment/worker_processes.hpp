@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::experiment {
 
 /// Runs tasks 0..count-1 in `workers` forked processes, one task at a time each, handed out in
 /// order as workers become free; every result is delivered to the calling process.
@@ -33,4 +33,4 @@ void run_in_worker_processes(int workers, const std::function<std::string(std::s
                              const std::function<void(std::size_t, const std::string&)>& deliver,
                              const std::function<void(std::size_t, const std::string&)>& died);
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::experiment

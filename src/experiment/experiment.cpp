@@ -1,4 +1,4 @@
-#include "nbvgrasp/sim/experiment.hpp"
+#include "nbvgrasp/experiment/experiment.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -34,13 +34,24 @@
 #include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene_generator.hpp"
-#include "nbvgrasp/sim/trial.hpp"
+#include "nbvgrasp/loop/trial.hpp"
 #include "worker_processes.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::experiment {
 namespace {
 
 namespace fs = std::filesystem;
+using loop::run_trial;
+using loop::trial_result_to_json;
+using loop::TrialOptions;
+using loop::TrialResult;
+using sim::backend_names;
+using sim::PhysicsBackend;
+using sim::load_scene;
+using sim::read_results_file;
+using sim::ResultsFile;
+using sim::SceneGenerator;
+using sim::SceneGeneratorOptions;
 
 constexpr std::uint64_t kMaxSeedRange = 1000000;
 
@@ -806,4 +817,4 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
   return summary;
 }
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::experiment

@@ -22,8 +22,12 @@ class PandaModel;
 }  // namespace nbvgrasp
 
 namespace nbvgrasp::sim {
-
 class PhysicsBackend;
+}  // namespace nbvgrasp::sim
+
+namespace nbvgrasp::experiment {
+
+using sim::Scene;
 
 /// How the values of several sweeps combine (docs/EXPERIMENTS.md).
 enum class SweepMode {
@@ -151,7 +155,7 @@ struct ExperimentOptions {
   std::function<void(const std::string&)> on_message;          ///< notes (resume, repair) for people
   /// Fault injection for tests (docs/RELIABILITY.md): called with each trial's key and engine after
   /// the settle (TrialOptions::after_settle), in the process running that trial. Null = nothing.
-  std::function<void(const std::string& key, PhysicsBackend&)> after_settle;
+  std::function<void(const std::string& key, sim::PhysicsBackend&)> after_settle;
 };
 
 struct ExperimentSummary {
@@ -178,4 +182,4 @@ struct ExperimentSummary {
 ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog& catalog,
                                  const robot::PandaModel& robot, const ExperimentOptions& options);
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::experiment

@@ -16,7 +16,7 @@
 
 #include "nbvgrasp/core/errors.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::experiment {
 
 namespace {
 
@@ -187,4 +187,4 @@ void run_in_worker_processes(int workers, const std::function<std::string(std::s
   finish();
 }
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::experiment

@@ -1,0 +1,10 @@
+# The closed loop of the paper's Fig. 2: the planner's tick (map, grasps, stability, x_d), the motion
+# toward x_d, the simulated trial and its record.
+nbvgrasp_add_module(loop
+  SOURCES
+    active_grasp_planner.cpp
+    trial.cpp
+    trial_record.cpp
+    view_motion.cpp
+  DEPS nbvgrasp_core nbvgrasp_robot nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_eval nbvgrasp_sim
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
