@@ -66,7 +66,7 @@ struct TickFixture {
 void BM_PlannerTick(benchmark::State& state) {
   static TickFixture f;
   Config config = f.config;
-  config.planner.max_views = 1000000;      // never abort on the budget
+  config.planner.max_views = 1000;         // never abort on the budget
   config.grasp.stability_window = 1000;    // never stable: every tick plans
   config.planner.reached_radius = 0.0;     // score all 64 candidates every tick
   loop::ActiveGraspPlanner planner(config, f.scene.target_class, 0);
