@@ -8,6 +8,9 @@
 int main(int argc, char** argv) {
   CLI::App app{"nbvgrasp: semantic-aware next-best-view active grasping (simulation, calibration, evaluation)"};
   app.require_subcommand(1);
+  // Global flags are accepted after the subcommand too (`nbvgrasp trial ... --json`): a subcommand
+  // hands options it does not know to the app.
+  app.fallthrough();
   nbvgrasp::cli::GlobalOptions global;
   global.data_dir = nbvgrasp::default_data_dir();
   app.add_flag("--json", global.json, "Quiet, machine-readable output");

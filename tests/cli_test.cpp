@@ -24,6 +24,13 @@ TEST(Cli, ObjectsListJsonHasEveryObject) {
   EXPECT_NE(r.output.find("\"tomato soup can\""), std::string::npos);
 }
 
+TEST(Cli, GlobalFlagsAreAcceptedAfterTheSubcommand) {
+  const test::CommandResult r = test::run_cli("objects list --json");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("\"tomato soup can\""), std::string::npos) << r.output;
+  EXPECT_NE(test::run_cli("objects list --no-such-flag").exit_code, 0);
+}
+
 TEST(Cli, MissingCatalogIsOneLineError) {
   const test::CommandResult r = test::run_cli("objects check --catalog /nonexistent/catalog.json");
   EXPECT_NE(r.exit_code, 0);

@@ -60,6 +60,7 @@ void visit_fields(Config& c, Visitor&& v) {
   v.real("planner", "rate_hz", c.planner.rate_hz, 0.01, 100.0);
   v.real("planner", "reached_radius", c.planner.reached_radius, 0.0, 1.0);
   v.real("planner", "min_gain", c.planner.min_gain, 0.0, 1.0);
+  v.real("planner", "switch_margin", c.planner.switch_margin, 0.0, 1e9);
 
   v.text("grasp", "detector", c.grasp.detector);
   v.real("grasp", "quality_threshold", c.grasp.quality_threshold, 0.0, 1.0);

@@ -1,6 +1,7 @@
 #include "nbvgrasp/loop/active_grasp_planner.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <limits>
 #include <sstream>
 
@@ -203,10 +204,24 @@ void ActiveGraspPlanner::choose_target(const Pose& T_world_camera, TickResult* o
     out->reason = "policy stopped: " + decision.reason;
     return;
   }
-  target_ = static_cast<int>(open_index[static_cast<std::size_t>(decision.candidate)]);
+  const int best = static_cast<int>(open_index[static_cast<std::size_t>(decision.candidate)]);
+  // Hysteresis: the current x_d stays while the new argmax does not beat its gain by the switch
+  // margin. Without it the argmax flips between far views on opposite sides as the map grows on the
+  // way, and the camera oscillates near where it started.
+  if (target_ >= 0 && best != target_ && !out->gains.empty()) {
+    const double current = out->gains[static_cast<std::size_t>(target_)];
+    const double challenger = out->gains[static_cast<std::size_t>(best)];
+    if (!std::isnan(current) && challenger <= (1.0 + config_.planner.switch_margin) * current) {
+      out->decision = TickResult::Decision::kMove;
+      out->target = target_;
+      out->reason = decision.reason + "; keeps x_d (within the switch margin)";
+      return;
+    }
+  }
+  out->replanned = best != target_;
+  target_ = best;
   out->decision = TickResult::Decision::kMove;
   out->target = target_;
-  out->replanned = true;
   out->reason = decision.reason;
 }
 

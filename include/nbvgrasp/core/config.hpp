@@ -63,6 +63,9 @@ struct PlannerConfig {
   /// After T ticks, exploration ends when no open candidate has a gain above this (active_grasp's
   /// min_gain; 0 = only when nothing is left to see).
   double min_gain = 0.0;
+  /// The current x_d is kept unless the new argmax's gain exceeds its gain by this fraction
+  /// (0 = eq. 5 at every tick; a large value = re-target only once x_d is reached or excluded).
+  double switch_margin = 0.0;
 };
 
 struct GraspConfig {
