@@ -51,6 +51,7 @@ grasp:
   stability_radius_voxels: 2.0
   stability_consecutive: true
   friction_coefficient: 0.5
+  vgn_model: ""                 # weights of the vgn detector (docs/GRASPING.md); empty = none
 
 motion:
   linear_velocity: 0.05         # Table 1: 5 cm/s

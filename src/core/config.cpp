@@ -64,6 +64,7 @@ void visit_fields(Config& c, Visitor&& v) {
   v.real("grasp", "stability_radius_voxels", c.grasp.stability_radius_voxels, 0.0, 100.0);
   v.boolean("grasp", "stability_consecutive", c.grasp.stability_consecutive);
   v.real("grasp", "friction_coefficient", c.grasp.friction_coefficient, 0.0, 10.0);
+  v.path("grasp", "vgn_model", c.grasp.vgn_model);
 
   v.real("motion", "linear_velocity", c.motion.linear_velocity, 1e-4, 1.7);
   v.real("motion", "angular_velocity", c.motion.angular_velocity, 1e-4, 2.5);
@@ -191,6 +192,15 @@ struct YamlReader {
     if (!n.IsScalar()) fail(source, key_of(s, k), "expected a string");
     out = n.Scalar();
   }
+  // A path may be left empty (`key:` or `key: ""`): not set.
+  void path(const char* s, const char* k, std::string& out) {
+    const auto n = find(s, k);
+    if (n && n.IsNull()) {
+      out.clear();
+      return;
+    }
+    text(s, k, out);
+  }
   void choice(const char* s, const char* k, std::string& out, std::initializer_list<const char*>) {
     text(s, k, out);
   }
@@ -222,6 +232,7 @@ struct Validator {
   void text(const char* s, const char* k, const std::string& v) {
     if (v.empty()) fail(source, key_of(s, k), "must not be empty");
   }
+  void path(const char*, const char*, const std::string&) {}  // empty = not set; checked on use
   void choice(const char* s, const char* k, const std::string& v,
               std::initializer_list<const char*> allowed) {
     std::string list;
@@ -261,6 +272,7 @@ struct Emitter {
     section(s);
     out << "  " << k << ": " << yaml_string(v) << "\n";
   }
+  void path(const char* s, const char* k, const std::string& v) { text(s, k, v); }
   void choice(const char* s, const char* k, const std::string& v, std::initializer_list<const char*>) {
     text(s, k, v);
   }
@@ -277,6 +289,7 @@ struct KeyLister {
   void integer(const char* s, const char* k, int&, int, int) { keys.push_back(key_of(s, k)); }
   void boolean(const char* s, const char* k, bool&) { keys.push_back(key_of(s, k)); }
   void text(const char* s, const char* k, std::string&) { keys.push_back(key_of(s, k)); }
+  void path(const char* s, const char* k, std::string&) { keys.push_back(key_of(s, k)); }
   void choice(const char* s, const char* k, std::string&, std::initializer_list<const char*>) {
     keys.push_back(key_of(s, k));
   }

@@ -63,6 +63,8 @@ struct GraspConfig {
   double stability_radius_voxels = 2.0;
   bool stability_consecutive = true; ///< the T supporting views must be consecutive
   double friction_coefficient = 0.5; ///< friction cone used by the analytic detector
+  /// Weights of the `vgn` detector (scripts/convert_vgn_weights.py output); empty = none.
+  std::string vgn_model;
 };
 
 struct MotionConfig {
