@@ -15,6 +15,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(NBVGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(NBVGRASP_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
 option(NBVGRASP_WITH_OPEN3D "Compare TSDF integration against Open3D in the benchmarks" OFF)
+# The `vgn` grasp detector runs VGN's network on LibTorch (Debian: libtorch-dev). AUTO builds it when
+# LibTorch is found; without it everything else builds and `vgn` reports how to get it.
+set(NBVGRASP_WITH_TORCH AUTO CACHE STRING "Build the vgn grasp detector with LibTorch: AUTO, ON or OFF")
+set_property(CACHE NBVGRASP_WITH_TORCH PROPERTY STRINGS AUTO ON OFF)
 option(NBVGRASP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(NBVGRASP_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (clang only; scripts/fuzz.sh)" OFF)
 
@@ -46,6 +50,19 @@ find_package(Simbody REQUIRED)
 find_package(TBB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+
+set(NBVGRASP_HAVE_TORCH OFF)
+if(NOT NBVGRASP_WITH_TORCH STREQUAL "OFF")
+  if(NBVGRASP_WITH_TORCH STREQUAL "ON")
+    find_package(Torch REQUIRED)
+  else()
+    find_package(Torch QUIET)
+  endif()
+  if(TORCH_FOUND)
+    set(NBVGRASP_HAVE_TORCH ON)
+  endif()
+endif()
+message(STATUS "nbvgrasp: vgn grasp detector (LibTorch): ${NBVGRASP_HAVE_TORCH}")
 
 # yaml-cpp 0.7 on Debian exports the plain target name.
 if(TARGET yaml-cpp::yaml-cpp)

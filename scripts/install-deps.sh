@@ -13,6 +13,7 @@ PACKAGES=(
   libsimbody-dev
   libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libtorch-dev  # optional: the vgn grasp detector (CMake NBVGRASP_WITH_TORCH=AUTO finds it)
 )
 
 SUDO=""

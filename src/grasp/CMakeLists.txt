@@ -1,8 +1,20 @@
 # Grasp detection (paper section 2.3): detectors on the TSDF, the semantic grasp filter, the stability window.
+# VGN's network is its own library so that LibTorch's headers and flags reach one source file only.
+add_library(nbvgrasp_grasp_vgn_network STATIC vgn_network.cpp)
+target_include_directories(nbvgrasp_grasp_vgn_network PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(nbvgrasp_grasp_vgn_network PUBLIC nbvgrasp_perception)
+nbvgrasp_warnings(nbvgrasp_grasp_vgn_network)
+if(NBVGRASP_HAVE_TORCH)
+  target_link_libraries(nbvgrasp_grasp_vgn_network PRIVATE torch)
+  target_compile_definitions(nbvgrasp_grasp_vgn_network PRIVATE NBVGRASP_HAVE_TORCH=1)
+endif()
+
 nbvgrasp_add_module(grasp
   SOURCES
     antipodal_detector.cpp
     grasp.cpp
     grasp_detector.cpp
     grasp_filter.cpp
-  DEPS nbvgrasp_perception)
+    vgn_detector.cpp
+  DEPS nbvgrasp_perception
+  PRIVATE_DEPS nbvgrasp_grasp_vgn_network)

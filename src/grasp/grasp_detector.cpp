@@ -5,6 +5,7 @@
 
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/grasp/antipodal_detector.hpp"
+#include "nbvgrasp/grasp/vgn_detector.hpp"
 
 namespace nbvgrasp::grasp {
 namespace {
@@ -34,6 +35,11 @@ void register_builtin_grasp_detectors() {
                           [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
                             return std::make_unique<AntipodalDetector>(config);
                           });
+  // Only a build with LibTorch can run VGN; elsewhere asking for it explains why it is missing.
+  if (vgn_available())
+    register_grasp_detector("vgn", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
+      return std::make_unique<VgnDetector>(config);
+    });
 }
 
 std::vector<std::string> grasp_detector_names() {
@@ -57,8 +63,12 @@ std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name,
     std::string known;
     for (const auto& n : grasp_detector_names()) known += (known.empty() ? "" : ", ") + n;
     if (known.empty()) known = "none (call register_builtin_grasp_detectors() first)";
+    std::string hint;
+    if (name == "vgn" && !vgn_available())
+      hint = "; 'vgn' needs LibTorch: install libtorch-dev (scripts/install-deps.sh) and "
+             "reconfigure with -DNBVGRASP_WITH_TORCH=ON";
     throw NotFoundError("unknown grasp detector '" + name +
-                        "' (grasp.detector); registered: " + known);
+                        "' (grasp.detector); registered: " + known + hint);
   }
   return factory(config);
 }

@@ -28,7 +28,8 @@ class GraspDetector {
 using GraspDetectorFactory =
     std::function<std::unique_ptr<GraspDetector>(const GraspConfig& config)>;
 
-/// Registers the built-in detectors (`antipodal`). Idempotent; call before make_grasp_detector().
+/// Registers the built-in detectors (`antipodal`; `vgn` when built with LibTorch). Idempotent;
+/// call before make_grasp_detector().
 void register_builtin_grasp_detectors();
 /// Adds (or replaces) a detector factory under `name`. Throws InputError for an empty name or
 /// factory.
