@@ -10,6 +10,7 @@ nbvgrasp_add_benchmark(bm_perception SOURCES bm_perception.cpp LIBS nbvgrasp_per
 nbvgrasp_add_benchmark(bm_eval SOURCES bm_eval.cpp LIBS nbvgrasp_eval)
 nbvgrasp_add_benchmark(bm_render SOURCES bm_render.cpp LIBS nbvgrasp_sim)
 nbvgrasp_add_benchmark(bm_grasp SOURCES bm_grasp.cpp LIBS nbvgrasp_grasp nbvgrasp_sim)
+target_compile_definitions(bm_grasp PRIVATE NBVGRASP_VGN_FIXTURE_DIR="${PROJECT_SOURCE_DIR}/tests/data/vgn")
 nbvgrasp_add_benchmark(bm_planning SOURCES bm_planning.cpp LIBS nbvgrasp_planning nbvgrasp_robot nbvgrasp_sim)
 nbvgrasp_add_benchmark(bm_physics SOURCES bm_physics.cpp LIBS nbvgrasp_backends nbvgrasp_sim nbvgrasp_robot)
 nbvgrasp_add_benchmark(bm_physics_simbody SOURCES bm_physics_simbody.cpp LIBS nbvgrasp_backends nbvgrasp_sim nbvgrasp_robot)

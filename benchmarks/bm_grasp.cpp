@@ -4,17 +4,25 @@
 // Target: <= 30 ms median, single threaded. Arg = number of views integrated (3 = the target's
 // setting; 6 maps more surface).
 //
+// The `vgn` detector (VGN's network on LibTorch, one thread, plus its post-processing) on the same
+// map: BM_VgnDetect is the whole detect(), BM_VgnForward the network alone, BM_VgnPostprocess
+// process() + select() + the grasp frame. Weights: $NBVGRASP_VGN_MODEL, else the random-weight test
+// fixture (the timing does not depend on the values).
+//
 // Run: build/benchmarks/bm_grasp --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/grasp/antipodal_detector.hpp"
 #include "nbvgrasp/grasp/grasp_filter.hpp"
+#include "nbvgrasp/grasp/vgn_detector.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
 #include "nbvgrasp/sim/scene.hpp"
@@ -84,6 +92,57 @@ void BM_FilterAndStability(benchmark::State& state) {
   state.counters["grasps"] = static_cast<double>(grasps.size());
 }
 BENCHMARK(BM_FilterAndStability)->Unit(benchmark::kMicrosecond);
+
+grasp::VgnOptions vgn_options() {
+  grasp::VgnOptions o;
+  const char* model = std::getenv("NBVGRASP_VGN_MODEL");
+  o.model_path = model ? model : NBVGRASP_VGN_FIXTURE_DIR "/weights.pt";
+  o.quality_threshold = GraspConfig().quality_threshold;
+  o.num_threads = 1;
+  return o;
+}
+
+void BM_VgnDetect(benchmark::State& state) {
+  if (!grasp::vgn_available()) return state.SkipWithError("built without LibTorch");
+  const auto tsdf = ycb_map(3);
+  grasp::VgnDetector detector(vgn_options());
+  std::size_t grasps = 0;
+  for (auto _ : state) {
+    const auto out = detector.detect(*tsdf);
+    grasps = out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["grasps"] = static_cast<double>(grasps);
+}
+BENCHMARK(BM_VgnDetect)->Unit(benchmark::kMillisecond);
+
+void BM_VgnForward(benchmark::State& state) {
+  if (!grasp::vgn_available()) return state.SkipWithError("built without LibTorch");
+  const auto tsdf = ycb_map(3);
+  const grasp::VgnOptions options = vgn_options();
+  const grasp::VgnNetwork net(options.model_path, options.num_threads);
+  const std::vector<float> grid = tsdf->vgn_grid();
+  for (auto _ : state) {
+    const auto out = net.forward(grid);
+    benchmark::DoNotOptimize(out.quality.data());
+  }
+}
+BENCHMARK(BM_VgnForward)->Unit(benchmark::kMillisecond);
+
+void BM_VgnPostprocess(benchmark::State& state) {
+  if (!grasp::vgn_available()) return state.SkipWithError("built without LibTorch");
+  const auto tsdf = ycb_map(3);
+  const grasp::VgnOptions options = vgn_options();
+  const std::vector<float> grid = tsdf->vgn_grid();
+  const grasp::VgnVolumes raw = grasp::VgnNetwork(options.model_path, 1).forward(grid);
+  for (auto _ : state) {
+    std::vector<grasp::Grasp> grasps;
+    for (const auto& g : grasp::vgn_select(grasp::vgn_process(grid, raw, options), options))
+      grasps.push_back(grasp::vgn_to_grasp(g, tsdf->grid(), options));
+    benchmark::DoNotOptimize(grasps.data());
+  }
+}
+BENCHMARK(BM_VgnPostprocess)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace nbvgrasp
