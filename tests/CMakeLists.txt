@@ -49,4 +49,5 @@ add_dependencies(backend_comparison_test nbvgrasp)
 nbvgrasp_add_test(loader_robustness_test SOURCES loader_robustness_test.cpp LIBS nbvgrasp_sim nbvgrasp_calib nbvgrasp_perception)
 # The network tests skip without LibTorch; post-processing and frame tests need only the fixtures.
 nbvgrasp_add_test(grasp_vgn_test SOURCES grasp_vgn_test.cpp LIBS nbvgrasp_grasp nbvgrasp_sim)
-target_compile_definitions(grasp_vgn_test PRIVATE NBVGRASP_VGN_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/vgn")
+target_compile_definitions(grasp_vgn_test PRIVATE NBVGRASP_VGN_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/vgn"
+                                                  NBVGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

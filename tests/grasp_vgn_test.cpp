@@ -240,6 +240,38 @@ TEST(VgnWeights, ExtraTensorIsNamed) {
   EXPECT_NE(e.find("'decoder.conv4.weight'"), std::string::npos) << e;
 }
 
+// The converter on what VGN publishes, a legacy-format OrderedDict (needs python3-torch: skipped
+// when /usr/bin/python3 cannot import torch).
+TEST(VgnWeights, ConverterTurnsALegacyOrderedDictIntoTheSameNetwork) {
+  SKIP_WITHOUT_TORCH();
+  if (std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "/usr/bin/python3 cannot import torch (python3-torch)";
+  const std::string dir = ::testing::TempDir();
+  const std::string legacy = dir + "/vgn_legacy.pth", converted = dir + "/vgn_converted.pt";
+  const std::string make_legacy =
+      "/usr/bin/python3 -c \"import collections, torch; "
+      "d = torch.load('" + kFixtures + "/weights.pt'); "
+      "torch.save(collections.OrderedDict(('module.' + k, v) for k, v in d.items()), '" + legacy +
+      "', _use_new_zipfile_serialization=False)\"";
+  ASSERT_EQ(std::system(make_legacy.c_str()), 0) << make_legacy;
+  EXPECT_THROW(VgnNetwork{legacy}, InputError);  // LibTorch cannot read it directly
+  const std::string convert = "/usr/bin/python3 " NBVGRASP_SOURCE_DIR
+                              "/scripts/convert_vgn_weights.py " + legacy + " " + converted +
+                              " >/dev/null";
+  ASSERT_EQ(std::system(convert.c_str()), 0) << convert;
+  const std::vector<float> grid = committed_real_grid();
+  const VgnVolumes a = VgnNetwork(converted).forward(grid);
+  const VgnVolumes b = VgnNetwork(kFixtures + "/weights.pt").forward(grid);
+  EXPECT_EQ(a.quality, b.quality);
+  EXPECT_EQ(a.rotation, b.rotation);
+  EXPECT_EQ(a.width, b.width);
+  // A file that is not VGN's: the converter names the tensor and fails.
+  const std::string bad = "/usr/bin/python3 " NBVGRASP_SOURCE_DIR
+                          "/scripts/convert_vgn_weights.py " + kFixtures + "/wrong_shape.pt " +
+                          dir + "/vgn_bad.pt 2>&1 | grep -q encoder.conv1.weight";
+  EXPECT_EQ(std::system(bad.c_str()), 0) << bad;
+}
+
 // ---------------------------------------------------------------------------------------------------
 // Post-processing against make_fixture.py's numpy/scipy reference (no LibTorch needed).
 
@@ -407,6 +439,7 @@ TEST(VgnDetector, RegistryCreatesVgnFromConfigAndDetects) {
   EXPECT_DOUBLE_EQ(vgn->options().quality_threshold, c.grasp.quality_threshold);
 
   const std::vector<Grasp> grasps = det->detect(real_tsdf());
+  EXPECT_FALSE(grasps.empty());  // the fixture's heads are biased to predict keepable grasps
   const auto bounds = real_tsdf().grid().bounds();
   for (std::size_t i = 0; i < grasps.size(); ++i) {
     const Grasp& g = grasps[i];

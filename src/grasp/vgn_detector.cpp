@@ -234,11 +234,16 @@ VgnOptions options_from_config(const GraspConfig& config) {
   return o;
 }
 
+const VgnOptions& validated(const VgnOptions& options) {
+  options.validate();
+  return options;
+}
+
 }  // namespace
 
+// Options are checked before the (slow) weight loading.
 VgnDetector::VgnDetector(const VgnOptions& options)
-    : options_((options.validate(), options)),
-      network_(options.model_path, options.num_threads) {}
+    : options_(validated(options)), network_(options.model_path, options.num_threads) {}
 
 VgnDetector::VgnDetector(const GraspConfig& config) : VgnDetector(options_from_config(config)) {}
 
