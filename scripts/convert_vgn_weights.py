@@ -47,7 +47,8 @@ def load_state_dict(path):
                 obj = obj[key]
                 break
     if not isinstance(obj, dict):
-        raise ValueError(f"{path}: expected a state_dict (a dict of tensors), got {type(obj).__name__}")
+        raise ValueError(
+            f"{path}: expected a state_dict (a dict of tensors), got {type(obj).__name__}")
     out = {}
     for key, value in obj.items():
         if isinstance(key, str) and key.startswith("module."):

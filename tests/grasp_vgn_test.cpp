@@ -67,12 +67,16 @@ const perception::TsdfVolume& real_tsdf() {
     const sim::RgbdRenderer renderer(scene, catalog);
     perception::TsdfVolume t(config());
     const auto& cam = config().camera;
-    for (const auto& [az, el] : {std::pair{180.0, 40.0}, {120.0, 60.0}, {240.0, 60.0}, {0.0, 90.0},
-                                 {300.0, 45.0}, {30.0, 45.0}}) {
-      const Pose T = hemisphere_view(config().workspace.center(), 0.45, deg_to_rad(az),
-                                     deg_to_rad(el));
-      const sim::RgbdFrame f =
-          renderer.render(T, cam.intrinsics, cam.near, cam.far, sim::RenderChannels::kDepthInstance);
+    for (const auto& [az, el] : {std::pair{180.0, 40.0},
+                                 {120.0, 60.0},
+                                 {240.0, 60.0},
+                                 {0.0, 90.0},
+                                 {300.0, 45.0},
+                                 {30.0, 45.0}}) {
+      const Pose T =
+          hemisphere_view(config().workspace.center(), 0.45, deg_to_rad(az), deg_to_rad(el));
+      const sim::RgbdFrame f = renderer.render(T, cam.intrinsics, cam.near, cam.far,
+                                               sim::RenderChannels::kDepthInstance);
       t.integrate(f.depth, f.intrinsics, T, config().tsdf.max_depth);
     }
     return t;
@@ -112,12 +116,12 @@ std::string error_of(const std::function<void()>& f) {
   return "";
 }
 
-#define SKIP_WITHOUT_TORCH()                                                     \
-  do {                                                                           \
-    if (!vgn_available()) GTEST_SKIP() << "built without LibTorch";              \
+#define SKIP_WITHOUT_TORCH()                                        \
+  do {                                                              \
+    if (!vgn_available()) GTEST_SKIP() << "built without LibTorch"; \
   } while (0)
 
-// ---------------------------------------------------------------------------------------------------
+// -------------------------------------------------------------------------------------------------
 // Fixture provenance: NBVGRASP_VGN_FIXTURE_OUT=dir writes dir/real_grid.npy for make_fixture.py.
 
 TEST(VgnFixture, CommittedRealGridIsAVgnGrid) {
@@ -132,7 +136,7 @@ TEST(VgnFixture, CommittedRealGridIsAVgnGrid) {
   EXPECT_GT(band, 1000u);  // a real scene: thousands of narrow-band voxels
 }
 
-// ---------------------------------------------------------------------------------------------------
+// -------------------------------------------------------------------------------------------------
 // Network against PyTorch.
 
 class VgnForward : public ::testing::TestWithParam<const char*> {};
@@ -141,7 +145,8 @@ TEST_P(VgnForward, MatchesPyTorchWithin1e5) {
   SKIP_WITHOUT_TORCH();
   const std::string which = GetParam();
   const VgnNetwork net(kFixtures + "/weights.pt");
-  const std::vector<float> grid = which == std::string("random") ? random_grid() : committed_real_grid();
+  const std::vector<float> grid =
+      which == std::string("random") ? random_grid() : committed_real_grid();
   const VgnVolumes out = net.forward(grid);
   ASSERT_EQ(out.resolution, kN);
   std::vector<std::size_t> shape;
@@ -185,7 +190,7 @@ TEST(VgnNetwork, RejectsAGridThatIsNotACube) {
   EXPECT_THROW(net.forward(std::vector<float>(1000 + 1, 0.0f)), InputError);
 }
 
-// ---------------------------------------------------------------------------------------------------
+// -------------------------------------------------------------------------------------------------
 // Bad weight files: the error names the file and, where one is at fault, the tensor.
 
 TEST(VgnWeights, MissingFileIsNamed) {
@@ -250,14 +255,16 @@ TEST(VgnWeights, ConverterTurnsALegacyOrderedDictIntoTheSameNetwork) {
   const std::string legacy = dir + "/vgn_legacy.pth", converted = dir + "/vgn_converted.pt";
   const std::string make_legacy =
       "/usr/bin/python3 -c \"import collections, torch; "
-      "d = torch.load('" + kFixtures + "/weights.pt'); "
-      "torch.save(collections.OrderedDict(('module.' + k, v) for k, v in d.items()), '" + legacy +
-      "', _use_new_zipfile_serialization=False)\"";
+      "d = torch.load('" +
+      kFixtures +
+      "/weights.pt'); "
+      "torch.save(collections.OrderedDict(('module.' + k, v) for k, v in d.items()), '" +
+      legacy + "', _use_new_zipfile_serialization=False)\"";
   ASSERT_EQ(std::system(make_legacy.c_str()), 0) << make_legacy;
   EXPECT_THROW(VgnNetwork{legacy}, InputError);  // LibTorch cannot read it directly
   const std::string convert = "/usr/bin/python3 " NBVGRASP_SOURCE_DIR
-                              "/scripts/convert_vgn_weights.py " + legacy + " " + converted +
-                              " >/dev/null";
+                              "/scripts/convert_vgn_weights.py " +
+                              legacy + " " + converted + " >/dev/null";
   ASSERT_EQ(std::system(convert.c_str()), 0) << convert;
   const std::vector<float> grid = committed_real_grid();
   const VgnVolumes a = VgnNetwork(converted).forward(grid);
@@ -266,18 +273,19 @@ TEST(VgnWeights, ConverterTurnsALegacyOrderedDictIntoTheSameNetwork) {
   EXPECT_EQ(a.rotation, b.rotation);
   EXPECT_EQ(a.width, b.width);
   // A file that is not VGN's: the converter names the tensor and fails.
-  const std::string bad = "/usr/bin/python3 " NBVGRASP_SOURCE_DIR
-                          "/scripts/convert_vgn_weights.py " + kFixtures + "/wrong_shape.pt " +
-                          dir + "/vgn_bad.pt 2>&1 | grep -q encoder.conv1.weight";
+  const std::string bad =
+      "/usr/bin/python3 " NBVGRASP_SOURCE_DIR "/scripts/convert_vgn_weights.py " + kFixtures +
+      "/wrong_shape.pt " + dir + "/vgn_bad.pt 2>&1 | grep -q encoder.conv1.weight";
   EXPECT_EQ(std::system(bad.c_str()), 0) << bad;
 }
 
-// ---------------------------------------------------------------------------------------------------
+// -------------------------------------------------------------------------------------------------
 // Post-processing against make_fixture.py's numpy/scipy reference (no LibTorch needed).
 
 VgnOptions reference_options() {
   VgnOptions o;
-  o.quality_threshold = 0.6;  // make_fixture.py PROCESS_THRESHOLD: smoothed noise rarely reaches 0.9
+  o.quality_threshold =
+      0.6;  // make_fixture.py PROCESS_THRESHOLD: smoothed noise rarely reaches 0.9
   return o;
 }
 
@@ -313,8 +321,8 @@ TEST(VgnPostprocess, SelectedGraspsMatchScipy) {
   EXPECT_GE(mine.size(), 10u);
   for (std::size_t g = 0; g < mine.size(); ++g) {
     const double* r = &ref[g * 9];
-    EXPECT_EQ(mine[g].index, VoxelIndex(static_cast<int>(r[0]), static_cast<int>(r[1]),
-                                        static_cast<int>(r[2])));
+    EXPECT_EQ(mine[g].index,
+              VoxelIndex(static_cast<int>(r[0]), static_cast<int>(r[1]), static_cast<int>(r[2])));
     EXPECT_NEAR(mine[g].quality, r[3], 1e-7);
     for (int c = 0; c < 4; ++c) EXPECT_EQ(mine[g].quaternion[c], static_cast<float>(r[4 + c]));
     EXPECT_EQ(mine[g].width_voxels, static_cast<float>(r[8]));
@@ -324,7 +332,7 @@ TEST(VgnPostprocess, SelectedGraspsMatchScipy) {
   }
 }
 
-// ---------------------------------------------------------------------------------------------------
+// -------------------------------------------------------------------------------------------------
 // Grasp frame: a hand-made volume with one peak.
 
 // A top-down grasp closing along world -y: VGN's rotation of pi about x, quaternion (1, 0, 0, 0).
@@ -370,21 +378,25 @@ TEST(VgnFrame, OnePeakGivesTheExpectedPoseInOurFrame) {
   VgnOptions centred = options;
   centred.position_offset_voxels = 0.5;
   centred.frame_offset = 0.0;
-  EXPECT_TRUE(vgn_to_grasp(voxel_grasps[0], grid, centred).position().isApprox(grid.voxel_center(peak), 1e-12));
+  EXPECT_TRUE(vgn_to_grasp(voxel_grasps[0], grid, centred)
+                  .position()
+                  .isApprox(grid.voxel_center(peak), 1e-12));
 }
 
 TEST(VgnFrame, SideGraspQuaternionMapsToApproachAndClosing) {
   // Rotation of +90 deg about world y: grasp z (approach) = world +x, y (closing) = world +y.
   VgnVoxelGrasp vg;
   vg.index = VoxelIndex(10, 20, 12);
-  const Eigen::Quaternionf q(Eigen::AngleAxisf(static_cast<float>(std::acos(-1.0) / 2), Eigen::Vector3f::UnitY()));
+  const Eigen::Quaternionf q(
+      Eigen::AngleAxisf(static_cast<float>(std::acos(-1.0) / 2), Eigen::Vector3f::UnitY()));
   vg.quaternion = Eigen::Vector4f(q.x(), q.y(), q.z(), q.w());
   vg.width_voxels = 4.0f;
   vg.quality = 0.95f;
   const Grasp g = vgn_to_grasp(vg, config().grid(), VgnOptions());
   EXPECT_TRUE(g.approach().isApprox(Vector3d(1, 0, 0), 1e-6));
   EXPECT_TRUE(g.closing().isApprox(Vector3d(0, 1, 0), 1e-6));
-  const Vector3d p_vgn = config().grid().origin() + Vector3d(10, 20, 12) * config().grid().voxel_size();
+  const Vector3d p_vgn =
+      config().grid().origin() + Vector3d(10, 20, 12) * config().grid().voxel_size();
   EXPECT_TRUE(g.position().isApprox(p_vgn + Vector3d(0.0384, 0, 0), 1e-6));
 }
 
@@ -411,18 +423,21 @@ TEST(VgnFrame, MaterialAndWidthLimitsRemoveThePeak) {
   }
   // Widths outside [1.33, 9.33] voxels.
   const std::vector<float> free_space(kVoxels, 0.9f);
-  EXPECT_TRUE(vgn_select(vgn_process(free_space, one_peak(peak, 1.0f, 1.2f), options), options).empty());
-  EXPECT_TRUE(vgn_select(vgn_process(free_space, one_peak(peak, 1.0f, 9.5f), options), options).empty());
+  EXPECT_TRUE(
+      vgn_select(vgn_process(free_space, one_peak(peak, 1.0f, 1.2f), options), options).empty());
+  EXPECT_TRUE(
+      vgn_select(vgn_process(free_space, one_peak(peak, 1.0f, 9.5f), options), options).empty());
 }
 
 TEST(VgnFrame, ProcessRejectsMismatchedVolumes) {
-  EXPECT_THROW(vgn_process(std::vector<float>(10), VgnVolumes::zeros(kN), VgnOptions()), InputError);
+  EXPECT_THROW(vgn_process(std::vector<float>(10), VgnVolumes::zeros(kN), VgnOptions()),
+               InputError);
   VgnOptions bad;
   bad.quality_threshold = 1.5;
   EXPECT_THROW(bad.validate(), ConfigError);
 }
 
-// ---------------------------------------------------------------------------------------------------
+// -------------------------------------------------------------------------------------------------
 // Detector and registry.
 
 TEST(VgnDetector, RegistryCreatesVgnFromConfigAndDetects) {

@@ -213,8 +213,8 @@ Grasp vgn_to_grasp(const VgnVoxelGrasp& g, const GridSpec& grid, const VgnOption
   out.pose = Pose::Identity();
   out.pose.linear() = rotation.normalized().toRotationMatrix();
   const Eigen::Vector3d p_vgn =
-      grid.origin() +
-      (g.index.cast<double>().array() + options.position_offset_voxels).matrix() * grid.voxel_size();
+      grid.origin() + (g.index.cast<double>().array() + options.position_offset_voxels).matrix() *
+                          grid.voxel_size();
   out.pose.translation() = p_vgn + options.frame_offset * out.pose.linear().col(2);
   out.width = static_cast<double>(g.width_voxels) * grid.voxel_size();
   out.quality = static_cast<double>(g.quality);

@@ -55,10 +55,15 @@ std::string convert_hint(const std::string& path) {
          " vgn_conv.pt (docs/GRASPING.md)";
 }
 
+InputError ordered_dict_error(const std::string& path) {
+  return InputError(
+      "VGN weights '" + path +
+      "': an OrderedDict state_dict, which LibTorch 1.13 cannot read: " + convert_hint(path));
+}
+
 }  // namespace
 
 struct VgnNetwork::Impl {
-  std::string path;
   torch::Tensor weight[kLayerCount];
   torch::Tensor bias[kLayerCount];
 
@@ -69,7 +74,6 @@ struct VgnNetwork::Impl {
 };
 
 VgnNetwork::VgnNetwork(const std::string& path, int num_threads) : impl_(std::make_unique<Impl>()) {
-  impl_->path = path;
   std::ifstream in(path, std::ios::binary);
   if (!in)
     throw NotFoundError("VGN weights '" + path + "' not found or not readable (grasp.vgn_model)");
@@ -81,23 +85,19 @@ VgnNetwork::VgnNetwork(const std::string& path, int num_threads) : impl_(std::ma
   } catch (const c10::Error& e) {
     // LibTorch's unpickler turns a collections.OrderedDict (what torch.save(net.state_dict())
     // writes) into None and then fails to fill it.
-    if (std::string(e.what_without_backtrace()).find("GenericDict but got None") != std::string::npos)
-      throw InputError("VGN weights '" + path +
-                       "': an OrderedDict state_dict, which LibTorch 1.13 cannot read: " +
-                       convert_hint(path));
-    throw InputError("VGN weights '" + path + "': LibTorch cannot read the file (" +
-                     first_line(e.what_without_backtrace()) +
-                     "); a truncated download, or a .pth in PyTorch's legacy format: " +
-                     convert_hint(path));
+    if (std::string(e.what_without_backtrace()).find("GenericDict but got None") !=
+        std::string::npos)
+      throw ordered_dict_error(path);
+    throw InputError(
+        "VGN weights '" + path + "': LibTorch cannot read the file (" +
+        first_line(e.what_without_backtrace()) +
+        "); a truncated download, or a .pth in PyTorch's legacy format: " + convert_hint(path));
   } catch (const std::exception& e) {
     throw InputError("VGN weights '" + path + "': LibTorch cannot read the file (" +
                      first_line(e.what()) + "): " + convert_hint(path));
   }
   // An empty OrderedDict unpickles as None; the converter saves a plain dict.
-  if (value.isNone())
-    throw InputError("VGN weights '" + path +
-                     "': an OrderedDict state_dict, which LibTorch 1.13 cannot read: " +
-                     convert_hint(path));
+  if (value.isNone()) throw ordered_dict_error(path);
   if (!value.isGenericDict())
     throw InputError("VGN weights '" + path + "': expected a dict of tensors, got " +
                      value.tagKind() + ": " + convert_hint(path));
@@ -109,7 +109,8 @@ VgnNetwork::VgnNetwork(const std::string& path, int num_threads) : impl_(std::ma
     const std::string key = entry.key().isString() ? entry.key().toStringRef() : "<non-string key>";
     bool known = false;
     for (const ConvSpec& s : kLayers)
-      known = known || key == std::string(s.name) + ".weight" || key == std::string(s.name) + ".bias";
+      known =
+          known || key == std::string(s.name) + ".weight" || key == std::string(s.name) + ".bias";
     if (!known) extra += (extra.empty() ? "'" : ", '") + key + "'";
   }
   if (!extra.empty())
@@ -155,8 +156,9 @@ std::size_t VgnNetwork::parameter_count() const {
 VgnVolumes VgnNetwork::forward(const std::vector<float>& grid) const {
   const int n = static_cast<int>(std::lround(std::cbrt(static_cast<double>(grid.size()))));
   if (n < 8 || static_cast<std::size_t>(n) * n * n != grid.size())
-    throw InputError("VgnNetwork::forward: expected a cubic grid of n^3 values (n >= 8, VGN: 40), "
-                     "got " + std::to_string(grid.size()) + " values");
+    throw InputError(
+        "VgnNetwork::forward: expected a cubic grid of n^3 values (n >= 8, VGN: 40), got " +
+        std::to_string(grid.size()) + " values");
   torch::InferenceMode guard;
   const Impl& net = *impl_;
   // from_blob does not copy; the convolutions only read their input.
@@ -164,10 +166,10 @@ VgnVolumes VgnNetwork::forward(const std::vector<float>& grid) const {
       torch::from_blob(const_cast<float*>(grid.data()), {1, 1, n, n, n}, torch::kFloat32);
   namespace F = torch::nn::functional;
   auto upsample = [](const torch::Tensor& x, const torch::Tensor& like) {
-    return F::interpolate(x, F::InterpolateFuncOptions()
-                                 .size(std::vector<int64_t>(like.sizes().begin() + 2,
-                                                            like.sizes().end()))
-                                 .mode(torch::kNearest));
+    return F::interpolate(
+        x, F::InterpolateFuncOptions()
+               .size(std::vector<int64_t>(like.sizes().begin() + 2, like.sizes().end()))
+               .mode(torch::kNearest));
   };
   // Encoder; the decoder upsamples back to the encoder's sizes (10, 20, 40 for VGN's 40^3, where
   // networks.py writes the numbers).

@@ -17,13 +17,14 @@ namespace nbvgrasp::grasp {
 /// Parameters of the `vgn` detector. Defaults are those of VGN's detection.py (`process`, `select`)
 /// and of its real-robot grasp frame; docs/GRASPING.md ("VGN") explains each and where we differ.
 struct VgnOptions {
-  std::string model_path;  ///< weights converted by scripts/convert_vgn_weights.py (grasp.vgn_model)
+  /// Weights converted by scripts/convert_vgn_weights.py (grasp.vgn_model).
+  std::string model_path;
 
-  double gaussian_sigma = 1.0;      ///< smoothing of the quality volume (voxels); 0 = none
-  double min_width_voxels = 1.33;   ///< voxels whose predicted width is below this are dropped
-  double max_width_voxels = 9.33;   ///< ... or above this (VGN: 1 cm and 7 cm at 7.5 mm voxels)
-  double quality_threshold = 0.9;   ///< VGN's select(); the registry uses grasp.quality_threshold
-  int nms_size = 4;                 ///< edge of the maximum-filter cube (voxels), as scipy's size
+  double gaussian_sigma = 1.0;     ///< smoothing of the quality volume (voxels); 0 = none
+  double min_width_voxels = 1.33;  ///< voxels whose predicted width is below this are dropped
+  double max_width_voxels = 9.33;  ///< ... or above this (VGN: 1 cm and 7 cm at 7.5 mm voxels)
+  double quality_threshold = 0.9;  ///< VGN's select(); the registry uses grasp.quality_threshold
+  int nms_size = 4;                ///< edge of the maximum-filter cube (voxels), as scipy's size
   /// Where in voxel i the grasp is placed: VGN places it at i * voxel_size from the grid origin
   /// (0: its training labels are round(p / voxel)); 0.5 would be our voxel centre.
   double position_offset_voxels = 0.0;
@@ -32,8 +33,9 @@ struct VgnOptions {
   /// Franka TCP at 0.1034 m (HandModel). Same axes: z approach, y closing.
   double frame_offset = 0.1034 - 0.065;
   /// LibTorch intra-op threads, set process-wide when the network loads; 0 leaves LibTorch's
-  /// default (one per core). Use 1 when several trial workers share the cores.
-  int num_threads = 0;
+  /// default (one per core). 1 by default: trial workers run in parallel processes, and one thread
+  /// keeps the sums, hence the grasps, the same on every machine.
+  int num_threads = 1;
 
   /// Throws ConfigError naming the field for a value out of range (model_path is checked on load).
   void validate() const;
@@ -69,14 +71,15 @@ struct VgnVoxelGrasp {
 VgnVolumes vgn_process(const std::vector<float>& tsdf_grid, VgnVolumes volumes,
                        const VgnOptions& options);
 
-/// VGN's select(): drops qualities below quality_threshold, keeps the voxels equal to the maximum of
-/// their nms_size^3 neighbourhood (scipy's maximum_filter window: offsets -size/2 .. size - size/2
-/// - 1), in C order of the voxel index.
+/// VGN's select(): drops qualities below quality_threshold, keeps the voxels equal to the maximum
+/// of their nms_size^3 neighbourhood (scipy's maximum_filter window, offsets -size/2 up to
+/// size - size/2 - 1), in C order of the voxel index.
 std::vector<VgnVoxelGrasp> vgn_select(const VgnVolumes& processed, const VgnOptions& options);
 
 /// A voxel grasp as our Grasp: position grid origin + (index + position_offset_voxels) * voxel,
 /// moved frame_offset along the approach (VGN's frame origin to our TCP); width in metres.
-Grasp vgn_to_grasp(const VgnVoxelGrasp& voxel_grasp, const GridSpec& grid, const VgnOptions& options);
+Grasp vgn_to_grasp(const VgnVoxelGrasp& voxel_grasp, const GridSpec& grid,
+                   const VgnOptions& options);
 
 /// True when nbvgrasp was built with LibTorch (NBVGRASP_WITH_TORCH), so VgnNetwork can load.
 bool vgn_available();

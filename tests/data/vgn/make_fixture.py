@@ -17,8 +17,8 @@ Files:
   ordered_dict.pth, wrong_shape.pt, missing_tensor.pt, extra_tensor.pt: small bad weight files
 
 The network is written here from VGN's description (networks.py: layer names, channels, kernels,
-strides, nearest upsampling to 10, 20, 40); the post-processing reference uses scipy.ndimage as VGN's
-detection.py describes (Gaussian sigma 1 "nearest", band mask by binary dilation, width limits,
+strides, nearest upsampling to 10, 20, 40); the post-processing reference uses scipy.ndimage as
+VGN's detection.py describes (Gaussian sigma 1 "nearest", band mask by binary dilation, width limits,
 threshold, maximum_filter size 4).
 """
 
@@ -33,6 +33,7 @@ import torch.nn.functional as F
 from scipy import ndimage
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.dont_write_bytecode = True  # no __pycache__ in scripts/
 sys.path.insert(0, os.path.join(HERE, "..", "..", "..", "scripts"))
 import convert_vgn_weights  # noqa: E402
 
