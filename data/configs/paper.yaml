@@ -56,6 +56,7 @@ grasp:
   stability_consecutive: true
   stability_rule: position      # position | quality (active_grasp's rule)
   friction_coefficient: 0.5
+  vgn_model: ""                 # weights of the vgn detector (docs/GRASPING.md); empty = none
 
 motion:
   linear_velocity: 0.05         # Table 1: 5 cm/s

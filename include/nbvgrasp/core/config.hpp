@@ -78,6 +78,8 @@ struct GraspConfig {
   /// grasp's voxel holds a valid grasp in each of the last T ticks, mean quality above tau_q).
   std::string stability_rule = "position";
   double friction_coefficient = 0.5; ///< friction cone used by the analytic detector
+  /// Weights of the `vgn` detector (scripts/convert_vgn_weights.py output); empty = none.
+  std::string vgn_model;
 };
 
 struct MotionConfig {
