@@ -46,7 +46,7 @@ planner:
   rate_hz: 1.0                  # policy updates (views) per second; inferred from Table 2 (active_grasp: 4)
   reached_radius: 0.05          # candidates this close (m) to an earlier tick's camera are not chosen again
   min_gain: 0.0                 # after T ticks, stop exploring when no candidate's gain exceeds this
-  switch_margin: 0.0            # keep x_d unless the new argmax's gain beats it by this fraction
+  switch_margin: 1.0            # keep x_d unless the new argmax doubles its gain (0 = eq. 5 at every tick)
 
 grasp:
   detector: antipodal

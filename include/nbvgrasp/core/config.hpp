@@ -65,7 +65,7 @@ struct PlannerConfig {
   double min_gain = 0.0;
   /// The current x_d is kept unless the new argmax's gain exceeds its gain by this fraction
   /// (0 = eq. 5 at every tick; a large value = re-target only once x_d is reached or excluded).
-  double switch_margin = 0.0;
+  double switch_margin = 1.0;
 };
 
 struct GraspConfig {
