@@ -8,10 +8,13 @@ add_executable(nbvgrasp
   scene_command.cpp
   grasp_command.cpp
   compare_backends_command.cpp
+  replay_command.cpp
+  serve_command.cpp
   trial_command.cpp
   objects_command.cpp)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_core nbvgrasp_eval CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_sim)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_calib nbvgrasp_robot)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_backends)
+target_link_libraries(nbvgrasp PRIVATE nbvgrasp_replay)
 nbvgrasp_warnings(nbvgrasp)

@@ -21,5 +21,7 @@ void register_report_command(CLI::App& app, const GlobalOptions& global);
 void register_scene_command(CLI::App& app, const GlobalOptions& global);
 void register_grasp_command(CLI::App& app, const GlobalOptions& global);
 void register_compare_backends_command(CLI::App& app, const GlobalOptions& global);
+void register_replay_command(CLI::App& app, const GlobalOptions& global);
+void register_serve_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace nbvgrasp::cli

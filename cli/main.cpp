@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
   nbvgrasp::cli::register_scene_command(app, global);
   nbvgrasp::cli::register_grasp_command(app, global);
   nbvgrasp::cli::register_compare_backends_command(app, global);
+  nbvgrasp::cli::register_replay_command(app, global);
+  nbvgrasp::cli::register_serve_command(app, global);
 
   try {
     app.parse(argc, argv);
