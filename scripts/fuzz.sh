@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 root="$(pwd)"
 
 seconds=60
-targets="scene config mesh_ply mesh_obj mesh_stl calib_yaml poses_csv detections results_jsonl"
+targets="scene config mesh_ply mesh_obj mesh_stl calib_yaml poses_csv detections results_jsonl replay_recording tum serve_message"
 build=1
 while [[ $# -gt 0 ]]; do
   case "$1" in

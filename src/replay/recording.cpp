@@ -259,7 +259,7 @@ RecordedFrame parse_frame_line(const std::string& line, const std::string& sourc
     throw InputError(source + ": not valid JSON: " + e.what());
   }
   if (!j.is_object()) throw InputError(source + ": expected a JSON object per line");
-  detail::check_keys(j, source, {"id", "tick", "timestamp", "depth", "rgb", "detections", "T_base_camera", "T_base_flange"});
+  detail::check_keys(j, source, {"id", "tick", "timestamp", "depth", "rgb", "detections", "T_base_camera", "T_base_flange", "q"});
   RecordedFrame f;
   f.id = detail::get_string(j, "id", source);
   if (!safe_id(f.id))
@@ -276,6 +276,11 @@ RecordedFrame parse_frame_line(const std::string& line, const std::string& sourc
   if (camera == flange)
     throw InputError(source + ": exactly one of 'T_base_camera' (camera pose) or 'T_base_flange' (flange pose) is needed");
   f.pose_frame = camera ? PoseFrame::kCamera : PoseFrame::kFlange;
+  if (j.contains("q")) {
+    const auto q = detail::get_numbers(j, "q", source);
+    if (q.size() != 7) throw InputError(source + ": field 'q' needs 7 joint positions (rad)");
+    f.joints = planning::Joints(Eigen::Map<const planning::Joints>(q.data()));
+  }
   f.pose = detail::pose_from_json(j[camera ? "T_base_camera" : "T_base_flange"],
                                   source + (camera ? ": T_base_camera" : ": T_base_flange"));
   return f;
@@ -546,7 +551,8 @@ void RecordingWriter::write_meta(const RecordingMeta& meta, const Config& config
 }
 
 void RecordingWriter::write_frame(int index, const perception::Observation& obs,
-                                  const std::vector<perception::Detection>& detections, bool is_tick) {
+                                  const std::vector<perception::Detection>& detections, bool is_tick,
+                                  const std::optional<planning::Joints>& joints) {
   if (index < 0) throw InputError("RecordingWriter::write_frame: negative frame index");
   std::ostringstream id_stream;
   id_stream << std::setw(6) << std::setfill('0') << index;
@@ -578,6 +584,7 @@ void RecordingWriter::write_frame(int index, const perception::Observation& obs,
   }
   line["detections"] = "frames/" + id + ".detections.json";
   line["T_base_camera"] = detail::pose_to_json(obs.T_world_camera);
+  if (joints) line["q"] = std::vector<double>(joints->data(), joints->data() + 7);
   // Appended and flushed per frame: a recording cut short keeps every frame written so far.
   std::ofstream out(fs::path(dir_) / "frames.jsonl", std::ios::app);
   out << line.dump() << "\n" << std::flush;

@@ -30,7 +30,14 @@ add_library(nbvgrasp_fuzz_meshprep STATIC ${NBVGRASP_SRC}/eval/mesh_preparation.
 target_compile_options(nbvgrasp_fuzz_meshprep PRIVATE -ffunction-sections -fdata-sections)
 target_link_libraries(nbvgrasp_fuzz_meshprep PUBLIC nbvgrasp_core PRIVATE CGAL::CGAL nlohmann_json::nlohmann_json)
 
-foreach(lib nbvgrasp_fuzz_meshprep nbvgrasp_fuzz_scene nbvgrasp_fuzz_calib nbvgrasp_fuzz_perception nbvgrasp_fuzz_report)
+# The recording and TUM readers without the pipeline (the serve target links the full library).
+add_library(nbvgrasp_fuzz_replay STATIC ${NBVGRASP_SRC}/replay/recording.cpp ${NBVGRASP_SRC}/replay/json_util.cpp
+                                        ${NBVGRASP_SRC}/replay/image_codec.cpp)
+target_link_libraries(nbvgrasp_fuzz_replay PUBLIC nbvgrasp_core nbvgrasp_fuzz_calib nbvgrasp_fuzz_perception
+                      PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+target_compile_options(nbvgrasp_fuzz_replay PRIVATE -ffunction-sections -fdata-sections)
+
+foreach(lib nbvgrasp_fuzz_replay nbvgrasp_fuzz_meshprep nbvgrasp_fuzz_scene nbvgrasp_fuzz_calib nbvgrasp_fuzz_perception nbvgrasp_fuzz_report)
   target_include_directories(${lib} PUBLIC ${PROJECT_SOURCE_DIR}/include)
 endforeach()
 
@@ -53,8 +60,14 @@ nbvgrasp_add_fuzzer(calib_yaml nbvgrasp_fuzz_calib)
 nbvgrasp_add_fuzzer(poses_csv nbvgrasp_fuzz_calib)
 nbvgrasp_add_fuzzer(detections nbvgrasp_fuzz_perception)
 nbvgrasp_add_fuzzer(results_jsonl nbvgrasp_fuzz_report)
+nbvgrasp_add_fuzzer(replay_recording nbvgrasp_fuzz_replay)
+nbvgrasp_add_fuzzer(tum nbvgrasp_fuzz_replay)
+nbvgrasp_add_fuzzer(serve_message nbvgrasp_replay nlohmann_json::nlohmann_json)
+target_link_options(fuzz_replay_recording PRIVATE -fuse-ld=lld -Wl,--gc-sections)
+target_link_options(fuzz_tum PRIVATE -fuse-ld=lld -Wl,--gc-sections)
 target_link_options(fuzz_calib_yaml PRIVATE -fuse-ld=lld -Wl,--gc-sections)
 target_link_options(fuzz_poses_csv PRIVATE -fuse-ld=lld -Wl,--gc-sections)
 
 add_custom_target(fuzzers DEPENDS fuzz_scene fuzz_config fuzz_mesh_ply fuzz_mesh_obj fuzz_mesh_stl fuzz_calib_yaml fuzz_poses_csv
-                                  fuzz_detections fuzz_results_jsonl)
+                                  fuzz_detections fuzz_results_jsonl fuzz_replay_recording fuzz_tum
+                                  fuzz_serve_message)

@@ -60,6 +60,9 @@ struct RecordedFrame {
   Pose pose = Pose::Identity();     ///< as recorded, in the recording's frame
   PoseFrame pose_frame = PoseFrame::kCamera;
   bool tick = true;                 ///< a policy update follows this frame (else fused only)
+  /// Arm joint positions when the frame was taken (optional; lets a replay check grasp
+  /// reachability as the robot would have).
+  std::optional<planning::Joints> joints;
 };
 
 struct Sequence {
@@ -152,9 +155,10 @@ class RecordingWriter {
   void write_meta(const RecordingMeta& meta, const Config& config);
   /// Appends frame `index` to frames.jsonl: depth, RGB (when present), the detections (masks as
   /// PNG, in the `files` format) and the camera pose obs.T_world_camera, flagged as a tick or an
-  /// in-between frame.
+  /// in-between frame; `joints` = the arm's joint positions at the frame, when known.
   void write_frame(int index, const perception::Observation& obs,
-                   const std::vector<perception::Detection>& detections, bool is_tick);
+                   const std::vector<perception::Detection>& detections, bool is_tick,
+                   const std::optional<planning::Joints>& joints = std::nullopt);
   const std::string& dir() const { return dir_; }
 
  private:
