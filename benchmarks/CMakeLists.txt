@@ -14,3 +14,5 @@ nbvgrasp_add_benchmark(bm_planning SOURCES bm_planning.cpp LIBS nbvgrasp_plannin
 nbvgrasp_add_benchmark(bm_physics SOURCES bm_physics.cpp LIBS nbvgrasp_backends nbvgrasp_sim nbvgrasp_robot)
 nbvgrasp_add_benchmark(bm_physics_simbody SOURCES bm_physics_simbody.cpp LIBS nbvgrasp_backends nbvgrasp_sim nbvgrasp_robot)
 nbvgrasp_add_benchmark(bm_calib SOURCES bm_calib.cpp LIBS nbvgrasp_calib)
+nbvgrasp_add_benchmark(bm_replay SOURCES bm_replay.cpp LIBS nbvgrasp_replay nbvgrasp_sim nlohmann_json::nlohmann_json)
+target_compile_definitions(bm_replay PRIVATE NBVGRASP_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

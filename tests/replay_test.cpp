@@ -132,7 +132,6 @@ TEST(ReplayRecording, ReplayFromDiskEqualsPipelineInMemory) {
   EXPECT_GT(last["map"]["target_voxels"].get<int>(), 0);
   EXPECT_TRUE(last["tick"].get<bool>());
   ASSERT_TRUE(last.contains("policy"));
-  EXPECT_EQ(last["policy"]["gains"].size(), candidates.size());
   // The "table" detection of frame 0 is not the target class: recorded, not fused.
   const auto first_line = nlohmann::json::parse(lines.front());
   EXPECT_EQ(first_line["detections"]["given"].get<int>(), first_line["detections"]["target"].get<int>() + 1);
@@ -140,7 +139,13 @@ TEST(ReplayRecording, ReplayFromDiskEqualsPipelineInMemory) {
   EXPECT_TRUE(decision == "move" || decision == "grasp" || decision.rfind("abort", 0) == 0) << decision;
   if (decision == "move") {
     EXPECT_FALSE(last["policy"]["next_view"].is_null());
+    EXPECT_EQ(last["policy"]["gains"].size(), candidates.size());
   }
+  // The first tick always plans (a window of 2 cannot be met by one view).
+  const auto first_policy = first_line["policy"];
+  EXPECT_EQ(first_policy["decision"], "move");
+  ASSERT_EQ(first_policy["gains"].size(), candidates.size());
+  EXPECT_TRUE(first_policy["gains"][0].is_number());
   for (const char* f : {"replay.jsonl", "map_surface.ply", "map_points.ply", "map_tsdf.npy", "map_weight.npy",
                         "semantic_voxels.ply", "semantic_labels.npy", "views.ply", "strip.png"})
     EXPECT_TRUE(fs::exists(fs::path(options.out_dir) / f)) << f;

@@ -115,9 +115,13 @@ VoxelBox box_from_json(const json& j, const std::string& where) {
   return b;
 }
 
-json box_to_json(const VoxelBox& b) {
+nlohmann::ordered_json box_to_json(const VoxelBox& b) {
   if (b.empty()) return nullptr;
-  return {{"lo", {b.lo.x(), b.lo.y(), b.lo.z()}}, {"hi", {b.hi.x(), b.hi.y(), b.hi.z()}}, {"voxels", b.count()}};
+  nlohmann::ordered_json j;
+  j["lo"] = {b.lo.x(), b.lo.y(), b.lo.z()};
+  j["hi"] = {b.hi.x(), b.hi.y(), b.hi.z()};
+  j["voxels"] = b.count();
+  return j;
 }
 
 void write_bytes(const std::string& path, const std::vector<std::uint8_t>& bytes) {

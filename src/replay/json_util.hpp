@@ -34,7 +34,7 @@ Pose pose_from_matrix(const std::vector<double>& m, const std::string& what);
 /// {"lo": [i, j, k], "hi": [i, j, k]} (inclusive voxel indices).
 VoxelBox box_from_json(const nlohmann::json& j, const std::string& where);
 /// null for an empty box, else {"lo", "hi", "voxels"}.
-nlohmann::json box_to_json(const VoxelBox& box);
+nlohmann::ordered_json box_to_json(const VoxelBox& box);
 
 void write_bytes(const std::string& path, const std::vector<std::uint8_t>& bytes);
 

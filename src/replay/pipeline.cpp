@@ -1,6 +1,8 @@
 #include "nbvgrasp/replay/pipeline.hpp"
 
 #include <chrono>
+#include <cmath>
+#include <limits>
 
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
@@ -105,25 +107,19 @@ FrameReport Pipeline::report() const {
   return r;
 }
 
-TickReport Pipeline::tick(const GraspReachability& reachable) {
+TickReport Pipeline::tick(const Pose& /*T_world_camera*/, const GraspReachability& reachable) {
   if (policy_->needs_given_box() && !given_box_)
     throw InputError("policy " + policy_->name() +
                      " needs the target's ground-truth box (given_box in meta.json); use the semantic policy on real data");
   TickReport t;
   t.view = ++views_;
-  t.gains.assign(candidates_.size(), std::nullopt);
   // The trial's order (src/sim/trial.cpp): grasp detection, eq. 6 filter, stability window, then
   // grasp / abort / plan.
   const auto grasp_start = Clock::now();
   const std::vector<grasp::Grasp> grasps = grasp_detector_->detect(tsdf_);
   const VoxelBox box = given_box_ ? *given_box_ : semantic_.bounding_box(target_class_);
   std::vector<grasp::Grasp> valid = filter_.filter(grasps, grasp::target_region(grid_, box));
-  if (reachable) {
-    std::vector<grasp::Grasp> kept;
-    for (const auto& g : valid)
-      if (reachable(g)) kept.push_back(g);
-    valid = std::move(kept);
-  }
+  if (reachable) valid = reachable(valid);
   const bool ready = stability_.update(valid);
   t.grasp_ms = ms_since(grasp_start);
   t.grasp_candidates = static_cast<int>(grasps.size());
@@ -171,8 +167,11 @@ TickReport Pipeline::tick(const GraspReachability& reachable) {
   context.given_box = given_box_;
   const planning::PolicyDecision decision = policy_->next_view(context);
   t.policy_ms = ms_since(policy_start);
-  for (std::size_t k = 0; k < decision.gains.size() && k < open_index.size(); ++k)
-    t.gains[open_index[k]] = decision.gains[k];
+  if (!decision.gains.empty()) {
+    t.gains.assign(candidates_.size(), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t k = 0; k < decision.gains.size() && k < open_index.size(); ++k)
+      t.gains[open_index[k]] = decision.gains[k].combined;
+  }
   if (decision.stop || decision.candidate < 0) {
     t.decision = "abort: policy stopped: " + decision.reason;
     return t;

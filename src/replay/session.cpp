@@ -1,6 +1,7 @@
 #include "nbvgrasp/replay/session.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cinttypes>
 #include <cstdio>
 #include <filesystem>
@@ -68,7 +69,7 @@ StepResult Session::process(const LoadedFrame& frame, bool tick) {
   step.frame = frames_++;
   step.T_base_camera = frame.observation.T_world_camera;
   if (!tick) return step;
-  step.tick = pipeline_.tick();
+  step.tick = pipeline_.tick(frame.observation.T_world_camera);
   tick_poses_.push_back(frame.observation.T_world_camera);
   last_decision_ = step.tick->decision;
   if (step.tick->grasp && !decided_grasp_) decided_grasp_ = step.tick->grasp;
@@ -123,16 +124,8 @@ std::string Session::to_json(const StepResult& step, const std::string& id, doub
                        {"candidate", t.stability_candidate ? grasp_json(*t.stability_candidate) : ordered_json(nullptr)}};
     ordered_json gains = ordered_json::array();
     const auto& cands = pipeline_.candidates();
-    for (std::size_t i = 0; i < t.gains.size(); ++i) {
-      if (!t.gains[i]) {
-        gains.push_back(nullptr);
-        continue;
-      }
-      gains.push_back({{"candidate", cands[i].index},
-                       {"combined", t.gains[i]->combined},
-                       {"geometric", t.gains[i]->geometric},
-                       {"semantic", t.gains[i]->semantic}});
-    }
+    for (std::size_t i = 0; i < t.gains.size(); ++i)
+      gains.push_back(std::isnan(t.gains[i]) ? ordered_json(nullptr) : ordered_json(t.gains[i]));
     tj["gains"] = gains;
     if (t.chosen >= 0) {
       const auto& c = cands[static_cast<std::size_t>(t.chosen)];

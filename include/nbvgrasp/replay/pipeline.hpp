@@ -51,9 +51,9 @@ struct TickReport {
   int stability_window = 0;
   bool stable = false;       ///< the stability window is met
   std::optional<grasp::Grasp> stability_candidate;
-  /// Per candidate (same order as candidates()); nullopt = not evaluated (visited before, or the
-  /// decision was made before planning).
-  std::vector<std::optional<planning::ViewGain>> gains;
+  /// Combined gain G per candidate (same order as candidates()) when the policy scored them at
+  /// this tick; NaN = excluded (visited before); empty when the tick decided without planning.
+  std::vector<double> gains;
   int chosen = -1;           ///< position in candidates() of x_d; -1 = none
   std::string decision;      ///< "move", "grasp" or "abort: <why>"
   std::optional<grasp::Grasp> grasp;  ///< the grasp to execute when decision == "grasp"
@@ -61,8 +61,9 @@ struct TickReport {
   double policy_ms = 0.0;
 };
 
-/// Whether the arm can execute a grasp (e.g. IK of pregrasp and grasp); null = every grasp.
-using GraspReachability = std::function<bool(const grasp::Grasp&)>;
+/// The grasps the arm can execute out of the eq. 6-valid ones (best first in, best first out),
+/// e.g. IK of pregrasp and grasp from the recorded joints; empty function = every grasp.
+using GraspReachability = std::function<std::vector<grasp::Grasp>(const std::vector<grasp::Grasp>&)>;
 
 /// Incremental map + decision state of one grasping episode. Not thread safe.
 class Pipeline {
@@ -80,8 +81,9 @@ class Pipeline {
   /// class's detections into the semantic grid.
   FrameReport integrate(const perception::Observation& obs,
                         const std::vector<perception::Detection>& detections);
-  /// One policy update on the current map (the camera is where the last frame was taken).
-  TickReport tick(const GraspReachability& reachable = {});
+  /// One policy update on the current map, the camera at `T_world_camera` (where the last frame
+  /// was taken).
+  TickReport tick(const Pose& T_world_camera, const GraspReachability& reachable = {});
 
   /// The map statistics without fusing anything.
   FrameReport report() const;
