@@ -4,8 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <thread>
 #include <fstream>
 #include <sstream>
 
@@ -181,6 +188,58 @@ TEST(Serve, FlangePosesNeedTheHandEyeCalibration) {
   replay::ServeSession camera(options());
   const json c = json::parse(camera.handle_line(frame_message(sequence().frames[0], "f").dump()));
   EXPECT_EQ(r["map"]["target_voxels"], c["map"]["target_voxels"]);
+}
+
+// Two clients one after the other on the UNIX socket: the map survives the first disconnect.
+TEST(Serve, UnixSocketServesClientsInTurn) {
+  const std::string path = (fs::temp_directory_path() / ("replay-serve-" + std::to_string(getpid()) + ".sock")).string();
+  replay::ServeSession serve(options());
+  std::thread server([&] { replay::serve_unix_socket(serve, path, nullptr); });
+  const auto connect_and_send = [&](const std::vector<std::string>& lines) {
+    int fd = -1;
+    for (int attempt = 0; attempt < 200 && fd < 0; ++attempt) {
+      fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+      sockaddr_un addr{};
+      addr.sun_family = AF_UNIX;
+      std::strncpy(addr.sun_path, path.c_str(), sizeof(addr.sun_path) - 1);
+      if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
+        ::close(fd);
+        fd = -1;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+    EXPECT_GE(fd, 0) << "cannot connect to " << path;
+    std::vector<json> replies;
+    if (fd < 0) return replies;
+    std::string pending;
+    for (const auto& l : lines) {
+      const std::string msg = l + "\n";
+      EXPECT_EQ(::send(fd, msg.data(), msg.size(), 0), static_cast<ssize_t>(msg.size()));
+      // One reply line per message.
+      while (pending.find('\n') == std::string::npos) {
+        char buf[65536];
+        const ssize_t n = ::read(fd, buf, sizeof(buf));
+        if (n <= 0) break;
+        pending.append(buf, static_cast<std::size_t>(n));
+      }
+      const std::size_t nl = pending.find('\n');
+      if (nl == std::string::npos) break;
+      replies.push_back(json::parse(pending.substr(0, nl)));
+      pending.erase(0, nl + 1);
+    }
+    ::close(fd);
+    return replies;
+  };
+  const auto first = connect_and_send({frame_message(sequence().frames[0], "a").dump(), "{bad"});
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_EQ(first[0]["type"], "result");
+  EXPECT_EQ(first[1]["type"], "error");
+  const auto second = connect_and_send({R"({"type": "status"})", R"({"type": "quit"})"});
+  ASSERT_EQ(second.size(), 2u);
+  EXPECT_EQ(second[0]["frames"], 1);
+  EXPECT_EQ(second[1]["type"], "bye");
+  server.join();
+  EXPECT_FALSE(fs::exists(path));
 }
 
 TEST(Serve, ExecutableReadsStdinAndWritesOneLinePerMessage) {
