@@ -1,12 +1,20 @@
 # Replay of recorded RGB-D sequences and the planner as a service (docs/REPLAY.md). OpenCV only
 # inside image_codec.cpp.
-nbvgrasp_add_module(replay
+#
+# Two libraries: the recording layout's reader and writer (nbvgrasp_replay_io) sit below the loop,
+# so that the simulated trial can record in it; the pipeline, replay and serve (nbvgrasp_replay) sit
+# above the loop, whose planner they run.
+nbvgrasp_add_module(replay_io
   SOURCES
     image_codec.cpp
     json_util.cpp
-    pipeline.cpp
     recording.cpp
+  DEPS nbvgrasp_core nbvgrasp_perception nbvgrasp_planning nbvgrasp_calib
+  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+nbvgrasp_add_module(replay
+  SOURCES
+    pipeline.cpp
     serve.cpp
     session.cpp
-  DEPS nbvgrasp_core nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_robot nbvgrasp_calib
-  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+  DEPS nbvgrasp_replay_io nbvgrasp_core nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_robot
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
