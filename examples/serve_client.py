@@ -98,7 +98,7 @@ def describe(reply):
     text += "; tick %d: %d valid grasps, stability %d/%d -> %s" % (
         policy["view"], len(policy["valid_grasps"]), policy["stability"]["support"], policy["stability"]["window"],
         policy["decision"])
-    if policy["decision"] == "move":
+    if policy["decision"].startswith("move"):
         v = policy["next_view"]
         text += " to candidate %d at (%.3f, %.3f, %.3f)" % (v["candidate"], *v["position"])
     if policy["grasp"] is not None:
@@ -125,7 +125,7 @@ def main():
         reply = planner.ask(msg)
         print(describe(reply))
         policy = reply.get("policy") or {}
-        if policy.get("decision") == "grasp":
+        if policy.get("decision", "").startswith("grasp"):
             break  # a robot would now execute the grasp
     print(json.dumps(planner.ask({"type": "quit"})))
     return planner.close()

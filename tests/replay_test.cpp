@@ -14,6 +14,7 @@
 #include "cli_runner.hpp"
 #include "nbvgrasp/calib/recording.hpp"
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/loop/active_grasp_planner.hpp"
 #include "nbvgrasp/replay/image_codec.hpp"
 #include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/replay/session.hpp"
@@ -136,19 +137,86 @@ TEST(ReplayRecording, ReplayFromDiskEqualsPipelineInMemory) {
   const auto first_line = nlohmann::json::parse(lines.front());
   EXPECT_EQ(first_line["detections"]["given"].get<int>(), first_line["detections"]["target"].get<int>() + 1);
   const std::string decision = last["policy"]["decision"];
-  EXPECT_TRUE(decision == "move" || decision == "grasp" || decision.rfind("abort", 0) == 0) << decision;
-  if (decision == "move") {
+  EXPECT_TRUE(decision.rfind("move", 0) == 0 || decision.rfind("grasp", 0) == 0 || decision.rfind("abort", 0) == 0)
+      << decision;
+  if (decision.rfind("move", 0) == 0) {
     EXPECT_FALSE(last["policy"]["next_view"].is_null());
     EXPECT_EQ(last["policy"]["gains"].size(), candidates.size());
   }
   // The first tick always plans (a window of 2 cannot be met by one view).
   const auto first_policy = first_line["policy"];
-  EXPECT_EQ(first_policy["decision"], "move");
+  EXPECT_EQ(first_policy["decision"].get<std::string>().rfind("move", 0), 0u);
   ASSERT_EQ(first_policy["gains"].size(), candidates.size());
   EXPECT_TRUE(first_policy["gains"][0].is_number());
   for (const char* f : {"replay.jsonl", "map_surface.ply", "map_points.ply", "map_tsdf.npy", "map_weight.npy",
                         "semantic_voxels.ply", "semantic_labels.npy", "views.ply", "strip.png"})
     EXPECT_TRUE(fs::exists(fs::path(options.out_dir) / f)) << f;
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// The simulated trial drives loop::ActiveGraspPlanner frame by frame; a recording of the same frames
+// replays to the same maps (byte-identical .npy), the same decisions, targets x_d and gains.
+TEST(ReplayRecording, ReplayEqualsTheLoopPlannerOnTheSameFrames) {
+  const Config config = test::small_config();
+  const auto candidates = replay::sample_candidates(config, false, NBVGRASP_TEST_DATA_DIR);
+  const std::string dir = write_recording(config, candidates);
+  const replay::Sequence seq = replay::load_sequence(dir);
+
+  loop::ActiveGraspPlanner planner(config, sequence().target_class, 7);
+  planner.set_candidates(candidates);
+  std::vector<loop::TickResult> ticks;
+  for (std::size_t i = 0; i < sequence().frames.size(); ++i) {
+    const auto& f = sequence().frames[i];
+    std::vector<perception::Detection> target;  // what the trial's prompted detector returns
+    for (const auto& d : f.detections)
+      if (d.class_name == sequence().target_class) target.push_back(d);
+    planner.integrate(f.observation, target);
+    if (seq.frames[i].tick) ticks.push_back(planner.tick(f.observation.T_world_camera));
+  }
+  const std::string expected_maps = temp_dir("planner");
+  planner.tsdf().write_npy(expected_maps + "/map");
+  planner.semantic().write_npy(expected_maps + "/semantic");
+
+  const replay::SessionSetup setup = replay::setup_for(seq, load_config(seq.meta.config_path), "", std::nullopt,
+                                                       NBVGRASP_TEST_DATA_DIR);
+  replay::ReplayOptions options;
+  options.out_dir = temp_dir("replayed");
+  std::ostringstream out;
+  replay::run_replay(seq, setup, options, out);
+  for (const char* f : {"map_tsdf.npy", "map_weight.npy", "semantic_labels.npy", "semantic_confidence.npy"})
+    EXPECT_EQ(file_bytes(options.out_dir + "/" + f), file_bytes(expected_maps + "/" + f)) << f;
+
+  std::size_t k = 0;
+  for (const std::string& line : lines_of(out.str())) {
+    const auto j = nlohmann::json::parse(line);
+    if (!j["tick"].get<bool>()) continue;
+    ASSERT_LT(k, ticks.size());
+    const loop::TickResult& r = ticks[k++];
+    const auto& p = j["policy"];
+    std::string decision = loop::to_string(r.decision);
+    if (!r.reason.empty()) decision += ": " + r.reason;
+    EXPECT_EQ(p["decision"], decision);
+    EXPECT_EQ(p["view"], r.tick);
+    EXPECT_EQ(p["grasp_candidates"], r.grasp_candidates);
+    EXPECT_EQ(static_cast<int>(p["valid_grasps"].size()), r.valid_grasps);
+    EXPECT_EQ(p["stability"]["support"], r.stability_support);
+    if (r.decision == loop::TickResult::Decision::kMove) {
+      EXPECT_EQ(p["next_view"]["candidate"], candidates[static_cast<std::size_t>(r.target)].index);
+    }
+    ASSERT_EQ(p["gains"].size(), r.gains.size());
+    for (std::size_t c = 0; c < r.gains.size(); ++c) {
+      if (std::isnan(r.gains[c])) {
+        EXPECT_TRUE(p["gains"][c].is_null());
+      } else {
+        EXPECT_EQ(p["gains"][c].get<double>(), r.gains[c]);
+      }
+    }
+  }
+  EXPECT_EQ(k, ticks.size());
 }
 
 TEST(ReplayRecording, FlangePosesUseTheHandEyeCalibration) {

@@ -85,7 +85,7 @@ TEST(Serve, AnswersAScriptedSessionAndSurvivesBadMessages) {
   EXPECT_EQ(first["policy"]["view"], 1);
   EXPECT_GT(first["map"]["target_voxels"].get<int>(), 0);
   const std::string decision = first["policy"]["decision"];
-  EXPECT_EQ(decision, "move");  // one view cannot meet a stability window of 2
+  EXPECT_EQ(decision.rfind("move", 0), 0u) << decision;  // one view cannot meet a stability window of 2
   EXPECT_FALSE(first["policy"]["next_view"].is_null());
   const json status = send(R"({"type": "status", "id": 1})");
   EXPECT_EQ(status["type"], "status");

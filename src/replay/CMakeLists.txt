@@ -16,5 +16,5 @@ nbvgrasp_add_module(replay
     pipeline.cpp
     serve.cpp
     session.cpp
-  DEPS nbvgrasp_replay_io nbvgrasp_core nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_robot
+  DEPS nbvgrasp_replay_io nbvgrasp_loop nbvgrasp_core nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_robot
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

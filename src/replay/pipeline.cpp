@@ -1,20 +1,14 @@
 #include "nbvgrasp/replay/pipeline.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <limits>
 
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/loop/active_grasp_planner.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::replay {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
 
 Config validated(Config config) {
   config.validate();
@@ -33,30 +27,28 @@ std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t hash) {
 }
 
 Pipeline::Pipeline(const Config& config, std::string target_class, std::uint64_t seed)
-    : config_(validated(config)),
-      target_class_(std::move(target_class)),
-      seed_(seed),
-      grid_(config_.grid()),
-      tsdf_(grid_, config_.tsdf.truncation_voxels * grid_.voxel_size()),
-      semantic_(grid_, config_.tsdf.max_depth),
-      filter_(config_.grasp),
-      stability_(config_.grasp, grid_.voxel_size()),
-      policy_rng_(make_rng(seed, "policy")) {
+    : config_(validated(config)), target_class_(std::move(target_class)), seed_(seed) {
   if (target_class_.empty()) throw InputError("the target class (text prompt) is empty: pass --target CLASS");
-  grasp::register_builtin_grasp_detectors();
-  planning::register_builtin_policies();
-  grasp_detector_ = grasp::make_grasp_detector(config_.grasp.detector, config_.grasp);
-  policy_ = planning::make_policy(config_.planner.policy, config_);
+  planner_ = std::make_unique<loop::ActiveGraspPlanner>(config_, target_class_, seed_);
 }
 
 Pipeline::~Pipeline() = default;
 
-bool Pipeline::single_view() const { return policy_->single_view(); }
+bool Pipeline::single_view() const { return planner_->policy().single_view(); }
 
 void Pipeline::set_candidates(std::vector<planning::ViewCandidate> candidates) {
-  candidates_ = std::move(candidates);
-  visited_.clear();
+  planner_->set_candidates(std::move(candidates));
 }
+
+void Pipeline::set_given_box(const VoxelBox& box) {
+  given_box_ = box;
+  planner_->set_given_box(box);
+}
+
+const std::vector<planning::ViewCandidate>& Pipeline::candidates() const { return planner_->candidates(); }
+const perception::TsdfVolume& Pipeline::tsdf() const { return planner_->tsdf(); }
+const perception::SemanticGrid& Pipeline::semantic() const { return planner_->semantic(); }
+int Pipeline::views() const { return planner_->ticks(); }
 
 FrameReport Pipeline::integrate(const perception::Observation& obs,
                                 const std::vector<perception::Detection>& detections) {
@@ -70,8 +62,6 @@ FrameReport Pipeline::integrate(const perception::Observation& obs,
   if (!is_valid_pose(obs.T_world_camera))
     throw InputError("camera pose is not a rigid transform (non-finite or rotation not orthonormal)");
   std::vector<perception::Detection> target;
-  FrameReport r;
-  r.detections = static_cast<int>(detections.size());
   for (std::size_t k = 0; k < detections.size(); ++k) {
     const auto& d = detections[k];
     if (d.mask.width != obs.depth.width || d.mask.height != obs.depth.height ||
@@ -84,112 +74,63 @@ FrameReport Pipeline::integrate(const perception::Observation& obs,
     // What the prompted detector of a trial returns: the target class only (as the `files` detector).
     if (d.class_name == target_class_) target.push_back(d);
   }
-  tsdf_.integrate(obs, config_.tsdf.max_depth);
-  semantic_.integrate(obs, target, config_.detector.confidence_threshold);
+  planner_->integrate(obs, target);
   FrameReport out = report();
-  out.detections = r.detections;
+  out.detections = static_cast<int>(detections.size());
   out.target_detections = static_cast<int>(target.size());
   for (const auto& d : target) out.fused_detections += d.confidence >= config_.detector.confidence_threshold;
   return out;
 }
 
 FrameReport Pipeline::report() const {
+  const perception::TsdfVolume& tsdf = planner_->tsdf();
+  const perception::SemanticGrid& semantic = planner_->semantic();
   FrameReport r;
-  r.observed_voxels = tsdf_.observed_count();
-  r.semantic_voxels = semantic_.labelled_count();
-  r.target_voxels = semantic_.labelled_count(target_class_);
-  r.b_t = semantic_.bounding_box(target_class_);
-  r.tsdf_hash = fnv1a(tsdf_.values().data(), tsdf_.values().size() * sizeof(float));
-  r.tsdf_hash = fnv1a(tsdf_.weights().data(), tsdf_.weights().size() * sizeof(float), r.tsdf_hash);
-  r.semantic_hash = fnv1a(semantic_.labels().data(), semantic_.labels().size() * sizeof(std::int32_t));
+  r.observed_voxels = tsdf.observed_count();
+  r.semantic_voxels = semantic.labelled_count();
+  r.target_voxels = semantic.labelled_count(target_class_);
+  r.b_t = semantic.bounding_box(target_class_);
+  r.tsdf_hash = fnv1a(tsdf.values().data(), tsdf.values().size() * sizeof(float));
+  r.tsdf_hash = fnv1a(tsdf.weights().data(), tsdf.weights().size() * sizeof(float), r.tsdf_hash);
+  r.semantic_hash = fnv1a(semantic.labels().data(), semantic.labels().size() * sizeof(std::int32_t));
   r.semantic_hash =
-      fnv1a(semantic_.confidences().data(), semantic_.confidences().size() * sizeof(float), r.semantic_hash);
+      fnv1a(semantic.confidences().data(), semantic.confidences().size() * sizeof(float), r.semantic_hash);
   return r;
 }
 
-TickReport Pipeline::tick(const Pose& /*T_world_camera*/, const GraspReachability& reachable) {
-  if (policy_->needs_given_box() && !given_box_)
-    throw InputError("policy " + policy_->name() +
+TickReport Pipeline::tick(const Pose& T_world_camera, const GraspReachability& reachable) {
+  if (planner_->policy().needs_given_box() && !given_box_)
+    throw InputError("policy " + planner_->policy().name() +
                      " needs the target's ground-truth box (given_box in meta.json); use the semantic policy on real data");
   TickReport t;
-  t.view = ++views_;
-  // The trial's order (src/sim/trial.cpp): grasp detection, eq. 6 filter, stability window, then
-  // grasp / abort / plan.
-  const auto grasp_start = Clock::now();
-  const std::vector<grasp::Grasp> grasps = grasp_detector_->detect(tsdf_);
-  const VoxelBox box = given_box_ ? *given_box_ : semantic_.bounding_box(target_class_);
-  std::vector<grasp::Grasp> valid = filter_.filter(grasps, grasp::target_region(grid_, box));
-  if (reachable) valid = reachable(valid);
-  const bool ready = stability_.update(valid);
-  t.grasp_ms = ms_since(grasp_start);
-  t.grasp_candidates = static_cast<int>(grasps.size());
-  t.valid = valid;
-  t.stability_support = stability_.support();
-  t.stability_window = stability_.window();
-  t.stable = ready;
-  t.stability_candidate = stability_.candidate();
-
-  if (policy_->single_view()) {
-    if (valid.empty()) {
-      t.decision = "abort: no valid grasp on the target from the single view";
-    } else {
-      t.decision = "grasp";
-      t.grasp = valid.front();
-    }
-    return t;
-  }
-  if (ready) {
-    t.decision = "grasp";
-    t.grasp = *stability_.candidate();
-    return t;
-  }
-  if (t.view >= config_.planner.max_views) {
-    t.decision = "abort: view budget exhausted";
-    return t;
-  }
-  const auto policy_start = Clock::now();
-  // As in the trial: each candidate is chosen at most once, since the rear-side gain seen from a
-  // pose does not shrink when that pose is observed again.
-  std::vector<planning::ViewCandidate> open;
-  std::vector<std::size_t> open_index;
-  for (std::size_t i = 0; i < candidates_.size(); ++i)
-    if (!visited_.count(candidates_[i].index)) {
-      open.push_back(candidates_[i]);
-      open_index.push_back(i);
-    }
-  if (open.empty()) {
-    t.decision = "abort: every candidate view has been visited";
-    return t;
-  }
-  planning::PolicyContext context(tsdf_, semantic_, open, policy_rng_);
-  context.target_class = target_class_;
-  context.views_so_far = t.view;
-  context.given_box = given_box_;
-  const planning::PolicyDecision decision = policy_->next_view(context);
-  t.policy_ms = ms_since(policy_start);
-  if (!decision.gains.empty()) {
-    t.gains.assign(candidates_.size(), std::numeric_limits<double>::quiet_NaN());
-    for (std::size_t k = 0; k < decision.gains.size() && k < open_index.size(); ++k)
-      t.gains[open_index[k]] = decision.gains[k].combined;
-  }
-  if (decision.stop || decision.candidate < 0) {
-    t.decision = "abort: policy stopped: " + decision.reason;
-    return t;
-  }
-  t.chosen = static_cast<int>(open_index[static_cast<std::size_t>(decision.candidate)]);
-  visited_.insert(candidates_[static_cast<std::size_t>(t.chosen)].index);
-  t.decision = "move";
+  // The planner hands its eq. 6-valid grasps to the reachability check; what the check keeps is
+  // the list the stability window sees, reported here in full.
+  const loop::TickResult r = planner_->tick(T_world_camera, [&](const std::vector<grasp::Grasp>& valid) {
+    t.valid = reachable ? reachable(valid) : valid;
+    return t.valid;
+  });
+  t.view = r.tick;
+  t.grasp_candidates = r.grasp_candidates;
+  t.stability_support = planner_->stability().support();
+  t.stability_window = planner_->stability().window();
+  t.stable = planner_->stability().ready();
+  t.stability_candidate = planner_->stability().candidate();
+  t.gains = r.gains;
+  t.chosen = r.decision == loop::TickResult::Decision::kMove ? r.target : -1;
+  // The trial record's spelling: "move", "grasp", "abort", then ": <reason>" when there is one.
+  t.decision = loop::to_string(r.decision);
+  if (!r.reason.empty()) t.decision += ": " + r.reason;
+  t.grasp = r.grasp;
+  t.grasp_ms = r.grasp_ms;
+  t.policy_ms = r.policy_ms;
   return t;
 }
 
 void Pipeline::reset() {
-  tsdf_.reset();
-  semantic_.reset();
-  stability_.reset();
-  visited_.clear();
-  views_ = 0;
-  policy_rng_ = make_rng(seed_, "policy");
-  policy_ = planning::make_policy(config_.planner.policy, config_);
+  std::vector<planning::ViewCandidate> candidates = planner_->candidates();
+  planner_ = std::make_unique<loop::ActiveGraspPlanner>(config_, target_class_, seed_);
+  planner_->set_candidates(std::move(candidates));
+  if (given_box_) planner_->set_given_box(*given_box_);
 }
 
 std::vector<planning::ViewCandidate> sample_candidates(const Config& config, bool ik, const std::string& data_dir) {

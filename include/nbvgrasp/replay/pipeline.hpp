@@ -27,6 +27,10 @@
 #include "nbvgrasp/planning/policy.hpp"
 #include "nbvgrasp/planning/view_sampler.hpp"
 
+namespace nbvgrasp::loop {
+class ActiveGraspPlanner;
+}  // namespace nbvgrasp::loop
+
 namespace nbvgrasp::replay {
 
 /// The map after a fused frame.
@@ -65,17 +69,19 @@ struct TickReport {
 /// e.g. IK of pregrasp and grasp from the recorded joints; empty function = every grasp.
 using GraspReachability = std::function<std::vector<grasp::Grasp>(const std::vector<grasp::Grasp>&)>;
 
-/// Incremental map + decision state of one grasping episode. Not thread safe.
+/// Incremental map + decision state of one grasping episode: loop::ActiveGraspPlanner (the
+/// simulated trial's own planner, so that a recorded trial replays to its decisions) behind a
+/// validation step and reports for replay and serve. Not thread safe.
 class Pipeline {
  public:
   /// Throws ConfigError / NotFoundError for invalid configs, policies or grasp detectors.
   Pipeline(const Config& config, std::string target_class, std::uint64_t seed);
   ~Pipeline();
 
-  /// IK-filtered (or given) candidate views; replaces the previous list and the visited set.
+  /// IK-filtered (or given) candidate views.
   void set_candidates(std::vector<planning::ViewCandidate> candidates);
   /// geometric-bbox only: the ground-truth target box.
-  void set_given_box(const VoxelBox& box) { given_box_ = box; }
+  void set_given_box(const VoxelBox& box);
   /// Validates the whole frame first (intrinsics, depth size, pose, mask sizes), so that a bad frame
   /// throws InputError without changing the map; then fuses depth into the TSDF and the target
   /// class's detections into the semantic grid.
@@ -87,33 +93,23 @@ class Pipeline {
 
   /// The map statistics without fusing anything.
   FrameReport report() const;
-  /// Forgets the map, the stability window, the view count and the visited views.
+  /// Forgets the map and the episode (candidates and the given box stay).
   void reset();
 
-  const perception::TsdfVolume& tsdf() const { return tsdf_; }
-  const perception::SemanticGrid& semantic() const { return semantic_; }
-  const std::vector<planning::ViewCandidate>& candidates() const { return candidates_; }
+  const perception::TsdfVolume& tsdf() const;
+  const perception::SemanticGrid& semantic() const;
+  const std::vector<planning::ViewCandidate>& candidates() const;
   const std::string& target_class() const { return target_class_; }
   const Config& config() const { return config_; }
-  int views() const { return views_; }
+  int views() const;
   bool single_view() const;
 
  private:
   Config config_;
   std::string target_class_;
   std::uint64_t seed_;
-  GridSpec grid_;
-  perception::TsdfVolume tsdf_;
-  perception::SemanticGrid semantic_;
-  grasp::GraspFilter filter_;
-  grasp::StabilityWindow stability_;
-  Rng policy_rng_;
-  std::unique_ptr<grasp::GraspDetector> grasp_detector_;
-  std::unique_ptr<planning::Policy> policy_;
-  std::vector<planning::ViewCandidate> candidates_;
-  std::set<int> visited_;  ///< ViewCandidate::index of every chosen view
+  std::unique_ptr<loop::ActiveGraspPlanner> planner_;
   std::optional<VoxelBox> given_box_;
-  int views_ = 0;
 };
 
 /// 64-bit FNV-1a of raw bytes (map fingerprints in reports).
