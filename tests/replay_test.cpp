@@ -219,6 +219,39 @@ TEST(ReplayRecording, ReplayEqualsTheLoopPlannerOnTheSameFrames) {
   EXPECT_EQ(k, ticks.size());
 }
 
+// Recorded joints reach the reachability hook; frames without joints keep every eq. 6 grasp.
+TEST(ReplayRecording, RecordedJointsFeedTheReachabilityCheck) {
+  const Config config = test::small_config();
+  const std::string dir = temp_dir("joints");
+  replay::RecordingWriter writer(dir);
+  replay::RecordingMeta meta;
+  meta.target_class = sequence().target_class;
+  meta.camera.intrinsics = sequence().intrinsics;
+  meta.candidate_source = CandidateSource::kSampleAll;
+  writer.write_meta(meta, config);
+  const planning::Joints q = (planning::Joints() << 0.1, -0.2, 0.3, -2.0, 0.0, 1.9, 0.7).finished();
+  for (int i = 0; i < 2; ++i)
+    writer.write_frame(i, sequence().frames[static_cast<std::size_t>(i)].observation,
+                       sequence().frames[static_cast<std::size_t>(i)].detections, true,
+                       i == 0 ? std::optional<planning::Joints>(q) : std::nullopt);
+  const replay::Sequence seq = replay::load_sequence(dir);
+  ASSERT_TRUE(seq.frames[0].joints);
+  EXPECT_TRUE(*seq.frames[0].joints == q);
+  EXPECT_FALSE(seq.frames[1].joints);
+  replay::SessionSetup setup = replay::setup_for(seq, config, "", std::nullopt, NBVGRASP_TEST_DATA_DIR);
+  std::vector<planning::Joints> seen;
+  setup.reachability = [&seen](const planning::Joints& joints) -> replay::GraspReachability {
+    seen.push_back(joints);
+    return [](const std::vector<grasp::Grasp>&) { return std::vector<grasp::Grasp>(); };
+  };
+  std::ostringstream out;
+  replay::run_replay(seq, setup, replay::ReplayOptions(), out);
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_TRUE(seen[0] == q);
+  const auto first = nlohmann::json::parse(lines_of(out.str())[0]);
+  EXPECT_TRUE(first["policy"]["valid_grasps"].empty());
+}
+
 TEST(ReplayRecording, FlangePosesUseTheHandEyeCalibration) {
   const Config config = test::small_config();
   const std::string dir = temp_dir("flange");

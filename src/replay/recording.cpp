@@ -506,6 +506,7 @@ LoadedFrame load_frame(const Sequence& sequence, const RecordedFrame& frame, con
     T = T * *hand_eye;
   }
   obs.T_world_camera = sequence.meta.T_base_recording * T;
+  out.joints = frame.joints;
   return out;
 }
 

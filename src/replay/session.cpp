@@ -69,7 +69,9 @@ StepResult Session::process(const LoadedFrame& frame, bool tick) {
   step.frame = frames_++;
   step.T_base_camera = frame.observation.T_world_camera;
   if (!tick) return step;
-  step.tick = pipeline_.tick(frame.observation.T_world_camera);
+  GraspReachability reachable;
+  if (setup_.reachability && frame.joints) reachable = setup_.reachability(*frame.joints);
+  step.tick = pipeline_.tick(frame.observation.T_world_camera, reachable);
   tick_poses_.push_back(frame.observation.T_world_camera);
   last_decision_ = step.tick->decision;
   if (step.tick->grasp && !decided_grasp_) decided_grasp_ = step.tick->grasp;

@@ -131,6 +131,7 @@ std::optional<Pose> interpolate_trajectory(const std::vector<TumPose>& trajector
 struct LoadedFrame {
   perception::Observation observation;  ///< depth (m), rgb if recorded, intrinsics, T_world_camera
   std::vector<perception::Detection> detections;  ///< every recorded detection (any class)
+  std::optional<planning::Joints> joints;         ///< the arm's joints, when recorded
 };
 
 /// Reads a frame's depth (and RGB), its detections and resolves its camera pose in the base frame:

@@ -5,6 +5,7 @@
 // Sequence; `serve` feeds it messages.
 
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <optional>
 #include <string>
@@ -24,6 +25,9 @@ struct SessionSetup {
   std::vector<planning::ViewCandidate> candidates;
   std::optional<VoxelBox> given_box;
   bool timing = false;           ///< add wall-clock ms to every line (then not deterministic)
+  /// The arm's grasp reachability check at recorded joints (frames with `q`); null = every eq.
+  /// 6-valid grasp counts (frames without joints too).
+  std::function<GraspReachability(const planning::Joints& q)> reachability;
 };
 
 /// What one processed frame gave.
