@@ -3,21 +3,13 @@
 
 #include "commands.hpp"
 #include "config_options.hpp"
+#include "replay_options.hpp"
 #include "nbvgrasp/calib/calibration_io.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/replay/session.hpp"
 
 namespace nbvgrasp::cli {
-
-/// --candidates list|sample-ik|sample-all as a CandidateSource ("" = the recording's).
-std::optional<replay::CandidateSource> parse_candidate_source(const std::string& text) {
-  if (text.empty()) return std::nullopt;
-  if (text == "list") return replay::CandidateSource::kList;
-  if (text == "sample-ik") return replay::CandidateSource::kSampleIk;
-  if (text == "sample-all") return replay::CandidateSource::kSampleAll;
-  throw InputError("--candidates " + text + ": expected list, sample-ik or sample-all");
-}
 
 namespace {
 

@@ -6,6 +6,7 @@
 
 #include "commands.hpp"
 #include "config_options.hpp"
+#include "replay_options.hpp"
 #include "nbvgrasp/calib/calibration_io.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/replay/pipeline.hpp"
@@ -13,8 +14,6 @@
 #include "nbvgrasp/replay/serve.hpp"
 
 namespace nbvgrasp::cli {
-
-std::optional<replay::CandidateSource> parse_candidate_source(const std::string& text);
 
 namespace {
 
