@@ -35,6 +35,7 @@ nbvgrasp_add_test(calib_test SOURCES calib_test.cpp LIBS nbvgrasp_calib ${OpenCV
 target_compile_definitions(calib_test PRIVATE NBVGRASP_CALIB_TEST_CACHE="${CMAKE_CURRENT_BINARY_DIR}/calib_test_cache")
 add_dependencies(calib_test nbvgrasp)
 nbvgrasp_add_test(trial_test SOURCES trial_test.cpp LIBS nbvgrasp_loop nbvgrasp_sim nbvgrasp_backends nbvgrasp_robot nlohmann_json::nlohmann_json)
+nbvgrasp_add_test(loop_test SOURCES loop_test.cpp LIBS nbvgrasp_loop nbvgrasp_robot)
 nbvgrasp_add_test(ode_table_contacts_test SOURCES ode_table_contacts_test.cpp LIBS nbvgrasp_backend_ode nbvgrasp_core PkgConfig::ODE)
 target_include_directories(ode_table_contacts_test PRIVATE ${PROJECT_SOURCE_DIR}/backends/ode)
 nbvgrasp_add_test(experiment_test SOURCES experiment_test.cpp LIBS nbvgrasp_experiment nbvgrasp_loop nbvgrasp_sim nbvgrasp_backends nbvgrasp_robot opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
@@ -47,6 +48,10 @@ add_dependencies(physics_cli_test nbvgrasp)
 nbvgrasp_add_test(backend_comparison_test SOURCES backend_comparison_test.cpp LIBS nbvgrasp_sim nlohmann_json::nlohmann_json)
 add_dependencies(backend_comparison_test nbvgrasp)
 nbvgrasp_add_test(loader_robustness_test SOURCES loader_robustness_test.cpp LIBS nbvgrasp_sim nbvgrasp_calib nbvgrasp_perception)
+# The network tests skip without LibTorch; post-processing and frame tests need only the fixtures.
+nbvgrasp_add_test(grasp_vgn_test SOURCES grasp_vgn_test.cpp LIBS nbvgrasp_grasp nbvgrasp_sim)
+target_compile_definitions(grasp_vgn_test PRIVATE NBVGRASP_VGN_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/vgn"
+                                                  NBVGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 nbvgrasp_add_test(replay_test SOURCES replay_test.cpp LIBS nbvgrasp_replay nbvgrasp_loop nbvgrasp_sim nlohmann_json::nlohmann_json)
 add_dependencies(replay_test nbvgrasp)
 nbvgrasp_add_test(serve_test SOURCES serve_test.cpp LIBS nbvgrasp_replay nbvgrasp_sim nlohmann_json::nlohmann_json Threads::Threads)
