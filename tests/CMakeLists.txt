@@ -52,3 +52,7 @@ nbvgrasp_add_test(loader_robustness_test SOURCES loader_robustness_test.cpp LIBS
 nbvgrasp_add_test(grasp_vgn_test SOURCES grasp_vgn_test.cpp LIBS nbvgrasp_grasp nbvgrasp_sim)
 target_compile_definitions(grasp_vgn_test PRIVATE NBVGRASP_VGN_FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/vgn"
                                                   NBVGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+nbvgrasp_add_test(replay_test SOURCES replay_test.cpp LIBS nbvgrasp_replay nbvgrasp_loop nbvgrasp_sim nlohmann_json::nlohmann_json)
+add_dependencies(replay_test nbvgrasp)
+nbvgrasp_add_test(serve_test SOURCES serve_test.cpp LIBS nbvgrasp_replay nbvgrasp_sim nlohmann_json::nlohmann_json Threads::Threads)
+add_dependencies(serve_test nbvgrasp)
