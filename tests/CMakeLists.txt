@@ -34,7 +34,7 @@ nbvgrasp_add_test(planning_test SOURCES planning_test.cpp LIBS nbvgrasp_planning
 nbvgrasp_add_test(calib_test SOURCES calib_test.cpp LIBS nbvgrasp_calib ${OpenCV_LIBS} ${NBVGRASP_YAML_TARGET})
 target_compile_definitions(calib_test PRIVATE NBVGRASP_CALIB_TEST_CACHE="${CMAKE_CURRENT_BINARY_DIR}/calib_test_cache")
 add_dependencies(calib_test nbvgrasp)
-nbvgrasp_add_test(trial_test SOURCES trial_test.cpp LIBS nbvgrasp_loop nbvgrasp_sim nbvgrasp_backends nbvgrasp_robot nlohmann_json::nlohmann_json)
+nbvgrasp_add_test(trial_test SOURCES trial_test.cpp LIBS nbvgrasp_replay nbvgrasp_loop nbvgrasp_sim nbvgrasp_backends nbvgrasp_robot nlohmann_json::nlohmann_json)
 nbvgrasp_add_test(loop_test SOURCES loop_test.cpp LIBS nbvgrasp_loop nbvgrasp_robot)
 nbvgrasp_add_test(ode_table_contacts_test SOURCES ode_table_contacts_test.cpp LIBS nbvgrasp_backend_ode nbvgrasp_core PkgConfig::ODE)
 target_include_directories(ode_table_contacts_test PRIVATE ${PROJECT_SOURCE_DIR}/backends/ode)

@@ -4,6 +4,9 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <set>
 #include <string>
 
@@ -17,6 +20,8 @@
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/loop/trial.hpp"
+#include "nbvgrasp/replay/recording.hpp"
+#include "nbvgrasp/replay/session.hpp"
 
 namespace nbvgrasp::loop {
 namespace {
@@ -268,6 +273,56 @@ TEST(Trial, RecordDirectoryGetsImagesStripAndPlyFiles) {
     EXPECT_TRUE(fs::exists(dir / f)) << f;
   EXPECT_EQ(fs::exists(dir / "grasp.ply"), r.grasp_executed);
   fs::remove_all(dir);
+}
+
+std::string file_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+TEST(Trial, RecordedTrialReplaysToTheSameMapsAndDecisions) {
+  const fs::path dir = fs::temp_directory_path() / "nbvgrasp_trial_test_replay";
+  const fs::path out = fs::temp_directory_path() / "nbvgrasp_trial_test_replay_out";
+  fs::remove_all(dir);
+  fs::remove_all(out);
+  Config c = config("ode", "semantic");
+  c.planner.max_views = 6;
+  TrialOptions o;
+  o.seed = 4;
+  o.record_dir = dir.string();
+  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, o);
+  ASSERT_GE(r.views, 2);
+
+  const replay::Sequence seq = replay::load_sequence(dir.string());
+  const replay::SessionSetup setup = replay::setup_for(seq, c, "", std::nullopt, kData, std::nullopt);
+  replay::ReplayOptions ro;
+  ro.out_dir = out.string();
+  std::ostringstream lines;
+  replay::run_replay(seq, setup, ro, lines);
+
+  // The maps, byte for byte.
+  for (const char* f : {"map_tsdf.npy", "map_weight.npy", "semantic_labels.npy", "semantic_confidence.npy"})
+    EXPECT_EQ(file_bytes(dir / f), file_bytes(out / f)) << f;
+  // The same decisions, targets and valid grasps at every tick.
+  std::vector<json> ticks;
+  std::istringstream in(lines.str());
+  for (std::string line; std::getline(in, line);) {
+    const json j = json::parse(line);
+    if (j.at("tick").get<bool>()) ticks.push_back(j.at("policy"));
+  }
+  ASSERT_EQ(ticks.size(), r.view_records.size());
+  for (std::size_t i = 0; i < ticks.size(); ++i) {
+    const TickRecord& v = r.view_records[i];
+    const auto kind = [](const std::string& d) { return d.substr(0, d.find(':')); };
+    EXPECT_EQ(kind(v.decision), kind(ticks[i].at("decision").get<std::string>())) << "tick " << i + 1;
+    EXPECT_EQ(v.valid_grasps, static_cast<int>(ticks[i].at("valid_grasps").size())) << "tick " << i + 1;
+    if (v.target >= 0) {
+      ASSERT_FALSE(ticks[i].at("next_view").is_null()) << "tick " << i + 1;
+      EXPECT_EQ(v.target_index, ticks[i].at("next_view").at("candidate").get<int>()) << "tick " << i + 1;
+    }
+  }
+  fs::remove_all(dir);
+  fs::remove_all(out);
 }
 
 TEST(Trial, PerViewMetricsStayInRangeAndCoverageNeverShrinks) {

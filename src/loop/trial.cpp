@@ -14,8 +14,10 @@
 #include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/eval/reconstruction_metrics.hpp"
 #include "nbvgrasp/loop/active_grasp_planner.hpp"
+#include "nbvgrasp/loop/arm_reachability.hpp"
 #include "nbvgrasp/loop/view_motion.hpp"
 #include "nbvgrasp/planning/view_sampler.hpp"
+#include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/depth_noise.hpp"
 #include "nbvgrasp/sim/image_io.hpp"
@@ -41,7 +43,6 @@ using Clock = std::chrono::steady_clock;
 using sim::GraspOutcome;
 using sim::GraspOutcomeType;
 constexpr int kOcclusionSamples = 1000;      // as SceneGeneratorOptions::occlusion_samples
-constexpr int kMaxReachabilityChecks = 16;   // valid grasps IK-checked per tick, best first
 // The top view is travelled to before the single tick of `top`; this bounds that move (s).
 constexpr double kMaxTopViewMotion = 60.0;
 
@@ -64,14 +65,13 @@ class TrialRunner {
         grid_(config.grid()),
         planner_(config, scene.target_class, options.seed),
         motion_(believed_, config, options.control_period),
+        reachability_(believed_, config.execution),
         renderer_(scene, catalog),
         noise_rng_(make_rng(options.seed, "depth_noise")) {
     if (scene.target_index < 0 || scene.target_index >= static_cast<int>(scene.objects.size()))
       throw InputError("scene " + scene.name + ": no target object");
     if (!(options.control_period > 0.0 && std::isfinite(options.control_period)))
       throw InputError("trial: control period must be a positive number of seconds");
-    for (int i = 1; i <= 7; ++i)
-      link_radius_ = std::max(link_radius_, robot.description().link_radius("link" + std::to_string(i)));
     sim::check_depth_noise_model(config.camera.depth_noise);
     instance_classes_.assign(perception::kFirstObjectLabel + scene.objects.size(), "");
     instance_classes_[perception::kTableLabel] = "table";
@@ -148,6 +148,7 @@ class TrialRunner {
           sim::ground_truth_target_box(scene_, catalog_, grid_, result_.T_world_target_settled);
       planner_.set_given_box(*result_.given_box);
     }
+    if (!options_.record_dir.empty()) start_recording();
 
     const double t_start = backend_->time();
     TickRecord pending;  // what happens between ticks accumulates here
@@ -176,8 +177,9 @@ class TrialRunner {
       // One policy update at the camera pose where the arm is now.
       TickRecord& record = begin_tick(std::move(pending), t_start);
       pending = TickRecord();
-      const TickResult tick = planner_.tick(record.T_world_camera, [this](const std::vector<grasp::Grasp>& v) {
-        return reachable(v);
+      const robot::Joints q_tick = backend_->joint_positions();
+      const TickResult tick = planner_.tick(record.T_world_camera, [this, &q_tick](const std::vector<grasp::Grasp>& v) {
+        return reachability_(q_tick, v);
       });
       result_.compute_time += (tick.grasp_ms + tick.policy_ms) / 1000.0;
       copy_tick(tick, &record);
@@ -277,47 +279,25 @@ class TrialRunner {
     truth_ = eval::compute_ground_truth(eval::SceneGeometry(posed, true, 0.0, options_.mesh_cache), grid_, gt);
   }
 
-  // The grasp detector checks the hand only; a low side grasp can still put the wrist (link 6, 7) into
-  // the table. Every segment between consecutive joint origins, thickened by the largest link radius of
-  // the robot description (the engines' capsules), must stay above the table top.
-  bool arm_clears_table(const robot::Joints& q) const {
-    constexpr double kClearance = 0.005;
-    const std::array<Pose, 8> frames = believed_.link_poses(q);
-    for (std::size_t i = 1; i < frames.size(); ++i)
-      if (std::min(frames[i - 1].translation().z(), frames[i].translation().z()) < link_radius_ + kClearance)
-        return false;
-    return true;
-  }
-
-  // Valid grasps the believed arm can reach (transit end above the pregrasp, pregrasp and grasp, either
-  // of the hand's two symmetric orientations), best first. Without it the best-quality grasp often
-  // approaches from beyond the object toward the robot and the trial ends unreachable although
-  // reachable grasps were found.
-  std::vector<grasp::Grasp> reachable(const std::vector<grasp::Grasp>& valid) const {
-    std::vector<grasp::Grasp> out;
-    const robot::Joints q_now = backend_->joint_positions();
-    robot::IkOptions o;
-    o.seed = 0;
-    int checked = 0;
-    for (const grasp::Grasp& g : valid) {
-      if (checked++ >= kMaxReachabilityChecks) break;
-      for (double flip : {0.0, M_PI}) {
-        const Pose G = g.pose * Eigen::AngleAxisd(flip, Eigen::Vector3d::UnitZ());
-        const auto [A, P] = sim::grasp_approach_poses(G, config_.execution);
-        const auto qa = believed_.solve_ik(A, robot::Frame::kTcp, q_now, o);
-        const auto qp = qa ? believed_.solve_ik(P, robot::Frame::kTcp, *qa, o) : std::nullopt;
-        const auto qg = qp ? believed_.solve_ik(G, robot::Frame::kTcp, *qp, o) : std::nullopt;
-        if (qg && arm_clears_table(*qp) && arm_clears_table(*qg)) {
-          out.push_back(g);
-          break;
-        }
-      }
-    }
-    return out;
-  }
-
   // Renders the true camera (the engine's hand pose), fuses it with the believed pose. Returns the
   // number of target detections.
+  // The recording layout (docs/REPLAY.md) next to the pictures: every fused frame with its believed
+  // camera pose, detections and joints, the candidates and config, so that `nbvgrasp replay DIR`
+  // gives the same maps and decisions.
+  void start_recording() {
+    recording_.emplace(options_.record_dir);
+    replay::RecordingMeta meta;
+    meta.target_class = scene_.target_class;
+    meta.camera.intrinsics = config_.camera.intrinsics;
+    meta.has_camera = true;
+    meta.candidate_source = replay::CandidateSource::kList;
+    meta.candidates = candidates_;
+    meta.given_box = result_.given_box;
+    meta.seed = options_.seed;
+    if (options_.believed_T_flange_camera) meta.T_flange_camera = options_.believed_T_flange_camera;
+    recording_->write_meta(meta, config_);
+  }
+
   int integrate_frame(TickRecord* record, sim::RgbdFrame* keep) {
     for (int i = 0; i < backend_->num_objects(); ++i) renderer_.set_object_pose(i, backend_->object_pose(i));
     const Pose T_true = backend_->hand_pose() * robot_.description().T_hand_camera;
@@ -350,6 +330,10 @@ class TrialRunner {
     record->integrate_ms += ms;
     result_.compute_time += ms / 1000.0;
     ++record->frames_integrated;
+    // Only tick frames keep their RGB (keep != nullptr); in-between frames are fused, not shown.
+    if (recording_)
+      recording_->write_frame(recorded_frames_++, obs, fused.detections, keep != nullptr,
+                              planning::Joints(backend_->joint_positions()));
     if (keep) {
       last_detections_ = fused.detections;
       frame.depth = std::move(obs.depth);
@@ -452,16 +436,18 @@ class TrialRunner {
   GridSpec grid_;
   ActiveGraspPlanner planner_;
   ViewMotion motion_;
+  ArmGraspReachability reachability_;
   sim::RgbdRenderer renderer_;
   Rng noise_rng_;
   std::unique_ptr<sim::PhysicsBackend> backend_;
   std::vector<planning::ViewCandidate> candidates_;
   std::optional<eval::GroundTruthVolume> truth_;  ///< TrialOptions::metrics only
   std::vector<std::string> instance_classes_;
-  double link_radius_ = 0.0;  // largest link capsule radius of the robot description (m)
   bool holding_ = false;      // a position hold is commanded
   std::vector<perception::Detection> last_detections_;
   std::vector<RgbImage> strip_tiles_;
+  std::optional<replay::RecordingWriter> recording_;  ///< TrialOptions::record_dir only
+  int recorded_frames_ = 0;
   TrialResult result_;
 };
 

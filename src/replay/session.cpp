@@ -1,6 +1,8 @@
 #include "nbvgrasp/replay/session.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <cinttypes>
 #include <cstdio>
@@ -12,6 +14,8 @@
 
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/mesh_io.hpp"
+#include "nbvgrasp/loop/arm_reachability.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/replay/image_codec.hpp"
 #include "json_util.hpp"
 
@@ -209,6 +213,17 @@ SessionSetup setup_for(const Sequence& sequence, Config config, const std::strin
     s.candidates = sample_candidates(config, source == CandidateSource::kSampleIk, data_dir);
   }
   s.given_box = sequence.meta.given_box;
+  // Frames that carry the arm's joints get the trial's grasp reachability check, so that a recorded
+  // trial replays to the same valid grasps; the Panda is the robot of the data folder.
+  const bool has_joints = std::any_of(sequence.frames.begin(), sequence.frames.end(),
+                                      [](const RecordedFrame& f) { return f.joints.has_value(); });
+  if (has_joints) {
+    auto panda = std::make_shared<const robot::PandaModel>(robot::load_robot_description(data_dir + "/robots/panda.yaml"));
+    auto check = std::make_shared<const loop::ArmGraspReachability>(*panda, config.execution);
+    s.reachability = [panda, check](const planning::Joints& q) -> GraspReachability {
+      return [panda, check, q](const std::vector<grasp::Grasp>& valid) { return (*check)(q, valid); };
+    };
+  }
   s.config = std::move(config);
   return s;
 }
