@@ -2,6 +2,7 @@
 nbvgrasp_add_module(backend_ode
   SOURCES
     ode_backend.cpp
+    pad_contacts.cpp
     table_contacts.cpp
   DEPS nbvgrasp_sim nbvgrasp_robot
   PRIVATE_DEPS PkgConfig::ODE)

@@ -27,6 +27,7 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
+#include "pad_contacts.hpp"
 #include "table_contacts.hpp"
 
 namespace nbvgrasp::backends {
@@ -53,10 +54,12 @@ constexpr double kArmPositionGain = 20.0;     // 1/s: joint velocity = gain * po
 constexpr double kJointAcceleration = 10.0;   // rad/s^2 motor acceleration limit (Panda: 7.5-20)
 constexpr double kFingerPositionGain = 20.0;  // 1/s
 constexpr double kFingerInertiaScale = 100.0;
-constexpr double kFingerCouplingGain = 50.0;  // 1/s: right finger position loop on the left finger
-constexpr double kFingerCouplingForceFactor =
-    2.0;                                          // coupling force limit = factor * max_force + min
-constexpr double kFingerCouplingForceMin = 10.0;  // N
+// The fingers' lateral mode (both moving the same way, the closing mode unchanged) is held by a
+// spring-damper between them: the stiffness of the Franka Hand's mechanical coupling, explicit in
+// ODE (stable for the 2 x 15 g fingers at 2 ms: omega h = 0.5), so that a held object cannot
+// drift along the closing direction while each finger still pushes with exactly max_force.
+constexpr double kFingerLateralStiffness = 2000.0;  // N/m: 1 N of lateral load shifts 0.5 mm
+constexpr double kFingerLateralDamping = 8.0;       // N s/m: about half of critical
 // Collision categories: robot bodies never collide with each other.
 constexpr unsigned long kTableBit = 1u;
 constexpr unsigned long kObjectBit = 2u;
@@ -170,6 +173,7 @@ struct MeshData {
   std::vector<dTriIndex> indices;
   dTriMeshDataID data = nullptr;
   std::unique_ptr<ode_internal::TableContactMesh> table;  // its contacts with the table plane
+  std::unique_ptr<ode_internal::PadContactMesh> pad;      // its contacts with the finger pads
 };
 
 // One reported body. Several reported bodies may share an ODE body (link 7 and the hand).
@@ -264,6 +268,8 @@ class OdeBackend final : public BackendBodies {
   struct GeomInfo {
     BodyHandle owner = kNoBody;
     const ode_internal::TableContactMesh* table_mesh = nullptr;  // object meshes: table contacts
+    const ode_internal::PadContactMesh* pad_mesh = nullptr;      // object meshes: pad contacts
+    bool is_pad = false;                                         // a finger pad box
   };
   std::deque<GeomInfo> geom_infos_;
   std::vector<dGeomID> geoms_;
@@ -379,6 +385,7 @@ void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& cat
                                       (1U << dTRIDATAPREPROCESS_BUILD_FACE_ANGLES),
                                   nullptr);
       md.table = std::make_unique<ode_internal::TableContactMesh>(md.vertices, md.indices);
+      md.pad = std::make_unique<ode_internal::PadContactMesh>(md.vertices, md.indices);
       it = data_by_id.emplace(so.id, &md).first;
     }
     dBodyID b = dBodyCreate(world_);
@@ -393,6 +400,7 @@ void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& cat
     if (!info.com.isZero()) set_geom_offset(g, translation(-info.com));
     add_geom(g, h, kObjectBit, kTableBit | kObjectBit | kRobotBit);
     geom_infos_.back().table_mesh = it->second->table.get();
+    geom_infos_.back().pad_mesh = it->second->pad.get();
     object_bodies_.push_back(h);
     enable_sleeping(b);
   }
@@ -506,6 +514,7 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
     set_geom_offset(pad, T_com_finger * translation(Eigen::Vector3d(0, 0.5 * hg.pad_size.y(),
                                                                     hg.pad_center_z)));
     add_geom(pad, fingers_[f], kRobotBit, robot_collide);
+    geom_infos_.back().is_pad = true;
     // Finger body above the pad, its inner face 2 mm behind the pad's so that only pads grip.
     const double pad_bottom = hg.pad_center_z - 0.5 * hg.pad_size.z();
     const double fy = hg.pad_size.y();
@@ -523,6 +532,9 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
     dJointSetSliderParam(sliders_[f], dParamHiStop, hg.finger_travel);
     dJointSetSliderParam(sliders_[f], dParamVel, 0.0);
     dJointSetSliderParam(sliders_[f], dParamFMax, 0.0);
+    // ODE applies up to FMax for one step when a motor at a stop moves the joint away from it (its
+    // manual: "jumping"); a finger resting on its stop was thrown 5 mm in one step.
+    dJointSetSliderParam(sliders_[f], dParamFudgeFactor, 0.0);
   }
 
   gripper_.width = std::clamp(setup.initial_gripper_width, 0.0, 2.0 * hg.finger_travel);
@@ -685,24 +697,28 @@ void OdeBackend::apply_controls() {
     motor_velocity_[i] = v;
     dJointSetHingeParam(hinges_[i], dParamVel, v);
   }
-  // The Franka Hand's fingers are coupled mechanically (one drive): the left finger is the drive,
-  // velocity controlled toward half the commanded width and limited to max_force; the right finger
-  // mirrors it with a stiff position loop whose force limit is well above max_force. Two
-  // independent force-limited fingers would leave a held object free to drift along the closing
-  // direction.
+  // The Franka Hand drives both fingers with one motor through a symmetric mechanism: each finger
+  // pushes with the commanded force when it is blocked (the closing mode), and a load along the
+  // closing direction is taken by the mechanism (the lateral mode). Each finger: velocity motor
+  // toward half the commanded width at `speed`, force limited to max_force; the lateral mode: a
+  // spring-damper that adds +g to one finger and -g to the other, so the squeeze stays max_force
+  // per finger. (Mirroring the right finger on the left with a stiff position loop instead let the
+  // pair push beyond max_force and made ODE slide the pads over an object gripped above its
+  // equator rather than hold it: docs/PHYSICS.md.)
   const robot::HandGeometry& hg = model_->description().hand;
   const double target = 0.5 * std::clamp(gripper_.width, 0.0, 2.0 * hg.finger_travel);
   const double speed = std::min(gripper_.speed, hg.finger_velocity);
-  const double p_left = finger_position(0), p_right = finger_position(1);
-  const double v_left = std::clamp(kFingerPositionGain * (target - p_left), -speed, speed);
-  dJointSetSliderParam(sliders_[0], dParamVel, v_left);
-  dJointSetSliderParam(sliders_[0], dParamFMax, gripper_.max_force);
-  const double v_right =
-      dJointGetSliderPositionRate(sliders_[0]) + kFingerCouplingGain * (p_left - p_right);
-  dJointSetSliderParam(sliders_[1], dParamVel,
-                       std::clamp(v_right, -hg.finger_velocity, hg.finger_velocity));
-  dJointSetSliderParam(sliders_[1], dParamFMax,
-                       kFingerCouplingForceFactor * gripper_.max_force + kFingerCouplingForceMin);
+  for (int f = 0; f < 2; ++f) {
+    const double v = std::clamp(kFingerPositionGain * (target - finger_position(f)), -speed, speed);
+    dJointSetSliderParam(sliders_[f], dParamVel, v);
+    dJointSetSliderParam(sliders_[f], dParamFMax, gripper_.max_force);
+  }
+  const double lateral = finger_position(0) - finger_position(1);
+  const double lateral_rate =
+      dJointGetSliderPositionRate(sliders_[0]) - dJointGetSliderPositionRate(sliders_[1]);
+  const double g = -kFingerLateralStiffness * lateral - kFingerLateralDamping * lateral_rate;
+  dJointAddSliderForce(sliders_[0], g);
+  dJointAddSliderForce(sliders_[1], -g);
 }
 
 void OdeBackend::near_callback(void* data, dGeomID o1, dGeomID o2) {
@@ -725,10 +741,19 @@ void OdeBackend::on_near(dGeomID o1, dGeomID o2) {
     std::swap(g1, g2);
     std::swap(h1, h2);
   }
+  // Pad-object pairs: the object's trimesh first (the pad collider's g1).
+  if (g1->is_pad && g2->pad_mesh) {
+    std::swap(o1, o2);
+    std::swap(g1, g2);
+    std::swap(h1, h2);
+  }
   dContact contact[kMaxContactsPerPair];
   int n;
-  if (h2 == table_ && g1->table_mesh)
-    n = g1->table_mesh->collide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
+  if (g2->is_pad && g1->pad_mesh)
+    n = g1->pad_mesh->collide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
+  else if (h2 == table_ && g1->table_mesh)
+    n = g1->table_mesh->collide_spread(o1, o2, kMaxContactsPerPair, &contact[0].geom,
+                                       sizeof(dContact));
   else
     n = dCollide(o1, o2, kMaxContactsPerPair, &contact[0].geom, sizeof(dContact));
   if (n <= 0) return;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <limits>
 #include <stdexcept>
 
 namespace nbvgrasp::backends::ode_internal {
@@ -77,6 +78,48 @@ int TableContactMesh::collide(dGeomID trimesh, dGeomID plane, int max_contacts,
     if (++count >= max_contacts) break;
   }
   return count;
+}
+
+int TableContactMesh::collide_spread(dGeomID trimesh, dGeomID plane, int max_contacts,
+                                     dContactGeom* contacts, int skip) const {
+  if (max_contacts <= 0) return 0;
+  all_.resize(xyz_.size() / 3 + 1);
+  const int n = collide(trimesh, plane, static_cast<int>(all_.size()), all_.data(),
+                        static_cast<int>(sizeof(dContactGeom)));
+  auto out = [&](int k) {
+    return reinterpret_cast<dContactGeom*>(reinterpret_cast<char*>(contacts) +
+                                           static_cast<std::ptrdiff_t>(k) * skip);
+  };
+  if (n <= max_contacts) {
+    for (int k = 0; k < n; ++k) *out(k) = all_[static_cast<std::size_t>(k)];
+    return n;
+  }
+  auto dist2 = [&](int a, int b) {
+    const dContactGeom &p = all_[static_cast<std::size_t>(a)], &q = all_[static_cast<std::size_t>(b)];
+    const double dx = p.pos[0] - q.pos[0], dy = p.pos[1] - q.pos[1], dz = p.pos[2] - q.pos[2];
+    return dx * dx + dy * dy + dz * dz;
+  };
+  int first = 0;
+  for (int k = 1; k < n; ++k)
+    if (all_[static_cast<std::size_t>(k)].depth > all_[static_cast<std::size_t>(first)].depth) first = k;
+  std::vector<double> d(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
+  int last = first;
+  *out(0) = all_[static_cast<std::size_t>(first)];
+  d[static_cast<std::size_t>(first)] = -1.0;
+  for (int count = 1; count < max_contacts; ++count) {
+    int next = -1;
+    for (int k = 0; k < n; ++k) {
+      double& dk = d[static_cast<std::size_t>(k)];
+      if (dk < 0.0) continue;  // chosen
+      dk = std::min(dk, dist2(k, last));
+      if (next < 0 || dk > d[static_cast<std::size_t>(next)]) next = k;
+    }
+    if (next < 0) return count;
+    *out(count) = all_[static_cast<std::size_t>(next)];
+    d[static_cast<std::size_t>(next)] = -1.0;
+    last = next;
+  }
+  return max_contacts;
 }
 
 }  // namespace nbvgrasp::backends::ode_internal

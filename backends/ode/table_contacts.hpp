@@ -28,11 +28,20 @@ class TableContactMesh {
   int collide(dGeomID trimesh, dGeomID plane, int max_contacts, dContactGeom* contacts,
               int skip) const;
 
+  /// The same contacts chosen over the whole support instead of in corner order: every vertex
+  /// below the plane is a candidate; the deepest is kept, then the candidate farthest from those
+  /// kept, until max_contacts. ODE's first-max_contacts rule puts all contacts of a mesh whose
+  /// bottom vertices are listed ring by ring (a cylinder's cap) on one side of its footprint, and
+  /// the object rocks on them.
+  int collide_spread(dGeomID trimesh, dGeomID plane, int max_contacts, dContactGeom* contacts,
+                     int skip) const;
+
  private:
   std::vector<double> xyz_;     // float-rounded, 3 per vertex
   std::vector<int> corners_;    // vertex index per triangle corner
   mutable std::vector<unsigned> seen_;     // scratch: stamp_ of the call that tested it
   mutable unsigned stamp_ = 0;
+  mutable std::vector<dContactGeom> all_;  // scratch of collide_spread
 };
 
 }  // namespace nbvgrasp::backends::ode_internal
