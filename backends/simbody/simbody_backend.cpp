@@ -711,6 +711,7 @@ class FoundationContactForce : public SimTK::ContactForceGenerator {
     std::vector<Spring> springs;
     const SimTK::ContactGeometry& g1 = surf1.getShape();
     const SimTK::ContactGeometry& g2 = surf2.getShape();
+    const bool mesh_pair = Mesh::isInstance(g1) && Mesh::isInstance(g2);
     if (Mesh::isInstance(g1)) {
       const Mesh& mesh = Mesh::getAs(g1);
       const SimTK::Transform X_S2S1 = ~X_S1S2;
@@ -723,7 +724,17 @@ class FoundationContactForce : public SimTK::ContactForceGenerator {
         const SimTK::Vec3 d = centroid - nearest;  // into surface 2: the push on surface 2
         const double x = d.norm();
         if (x <= 0.0) continue;
-        springs.push_back({0.5 * (centroid + nearest), d / x, x, mesh.getFaceArea(f)});
+        // Between two meshes each spring of the foundation stands on its own surface and pushes
+        // along that surface's normal: where a curved object meets a pad edge the force leans with
+        // the object's surface, as for rigid bodies, instead of along whichever pad face happens to
+        // be nearest to the spring.
+        SimTK::Vec3 n = d / x;
+        if (mesh_pair) {
+          const SimTK::Vec3 own = mesh.getFaceNormal(f);
+          if (SimTK::dot(own, n) <= 0.0) continue;  // a face turned away from the contact
+          n = own;
+        }
+        springs.push_back({0.5 * (centroid + nearest), n, x, mesh.getFaceArea(f)});
       }
     }
     if (Mesh::isInstance(g2)) {
@@ -737,7 +748,13 @@ class FoundationContactForce : public SimTK::ContactForceGenerator {
         const SimTK::Vec3 d = nearest - centroid;  // out of surface 1 toward surface 2's side
         const double x = d.norm();
         if (x <= 0.0) continue;
-        springs.push_back({0.5 * (centroid + nearest), d / x, x, mesh.getFaceArea(f)});
+        SimTK::Vec3 n = d / x;
+        if (mesh_pair) {
+          const SimTK::Vec3 own = -(X_S1S2.R() * mesh.getFaceNormal(f));
+          if (SimTK::dot(own, n) <= 0.0) continue;
+          n = own;
+        }
+        springs.push_back({0.5 * (centroid + nearest), n, x, mesh.getFaceArea(f)});
       }
     }
     if (springs.empty()) {
