@@ -104,7 +104,9 @@ class Execution {
            in_contact(b_.contacts(), right_, target_body_);
   }
   void move_joints(const ArmJoints& q_goal, bool check);
-  void move_linear(const Pose& goal, double speed, bool check);
+  // Straight TCP line to `goal` at average `speed`; `smooth`: cosine time scaling (zero velocity at
+  // both ends, peak acceleration pi^2 v^2 / (2 L)) instead of a constant-speed reference.
+  void move_linear(const Pose& goal, double speed, bool check, bool smooth = false);
   void hold(double duration) {
     b_.command_joint_positions(b_.joint_positions());
     for (double t = 0; t < duration - 1e-9; t += opt_.control_period) advance();
@@ -164,7 +166,7 @@ void Execution::move_joints(const ArmJoints& q_goal, bool check) {
   }
 }
 
-void Execution::move_linear(const Pose& goal, double speed, bool check) {
+void Execution::move_linear(const Pose& goal, double speed, bool check, bool smooth) {
   robot::CartesianControllerOptions co;
   co.max_linear_speed = 2.0 * speed;
   co.max_angular_speed = 1.0;
@@ -175,10 +177,13 @@ void Execution::move_linear(const Pose& goal, double speed, bool check) {
   const Eigen::Vector3d d = goal.translation() - start.translation();
   const double length = d.norm();
   const double T = length / speed;
-  robot::Twist ff = robot::Twist::Zero();
-  if (length > 1e-9) ff.head<3>() = d / length * speed;
   for (double t = opt_.control_period; t < T + 1e-9; t += opt_.control_period) {
-    Pose ref = interpolate(start, goal, std::min(1.0, t / T));
+    const double u = std::min(1.0, t / T);
+    const double s = smooth ? 0.5 - 0.5 * std::cos(M_PI * u) : u;
+    const double v = smooth ? 0.5 * M_PI * speed * std::sin(M_PI * u) : speed;
+    robot::Twist ff = robot::Twist::Zero();
+    if (length > 1e-9) ff.head<3>() = d / length * v;
+    Pose ref = interpolate(start, goal, s);
     b_.command_joint_velocities(
         ctrl.joint_velocities(b_.joint_positions(), ref, opt_.control_period, ff));
     advance();
@@ -208,10 +213,17 @@ void Execution::close_gripper() {
     const int n = static_cast<int>(widths.size());
     if (n > window && std::abs(widths[n - 1] - widths[n - 1 - window]) < 5e-4) break;
   }
-  // Let the grip force build up.
-  for (int k = 0; k < 10; ++k) advance();
+  // Let the grip force build up. An object counts as between the fingers when it touched both in
+  // any of these steps: a compliant engine's contact with a lightly squeezed flat face (nanometres
+  // deep at 1 N) can be missing from a single step's list.
+  std::vector<std::string> held;
+  for (int k = 0; k < 10; ++k) {
+    advance();
+    for (const std::string& n : held_objects())
+      if (std::find(held.begin(), held.end(), n) == held.end()) held.push_back(n);
+  }
   ev_.width_after_close = b_.gripper_width();
-  ev_.held_after_close = held_objects();
+  ev_.held_after_close = held;
 }
 
 GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
@@ -311,7 +323,10 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
 
     end_phase();
     ev_.phase = "lift";
-    move_linear(T_lift, opt_.lift_velocity, false);
+    // Smooth, so that the load on the grip is the object's weight plus a known inertial force
+    // (m pi^2 v^2 / (2 L): 0.05 g at 10 cm/s over 10 cm) in every engine, not the response of each
+    // engine's arm servo to a velocity step.
+    move_linear(T_lift, opt_.lift_velocity, false, true);
 
     end_phase();
     ev_.phase = "hold";

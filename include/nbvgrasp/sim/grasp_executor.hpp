@@ -65,7 +65,9 @@ struct GraspExecutorOptions {
   double control_period = 0.01;  ///< s between controller updates (and contact checks)
   double transit_joint_speed =
       1.0;                     ///< rad/s peak joint speed of the joint-space move to the pregrasp
-  double lift_velocity = 0.1;  ///< m/s of the lift (VGN lifts quickly; slip shows during the hold)
+  /// m/s, mean speed of the lift (VGN lifts quickly; slip shows during the hold). The lift follows a
+  /// cosine time scaling: peak speed pi/2 v, peak acceleration pi^2 v^2 / (2 lift_height).
+  double lift_velocity = 0.1;
   double opening_margin = 0.02;       ///< pre-shape opening = min(max width, grasp width + margin)
   double position_tolerance = 0.001;  ///< m: a Cartesian segment ends when the TCP is this close
   double blocked_tolerance = 0.004;   ///< m: an approach ending farther from the grasp was blocked
