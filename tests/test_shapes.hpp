@@ -47,4 +47,28 @@ inline TriangleMesh make_sphere(double r, int stacks = 32, int slices = 64) {
   return m;
 }
 
+/// Closed cylinder of radius r and height h along z, centred at the origin (outward faces).
+inline TriangleMesh make_cylinder(double r, double h, int slices = 64, int stacks = 8) {
+  TriangleMesh m;
+  m.vertices.emplace_back(0, 0, 0.5 * h);
+  for (int i = 0; i <= stacks; ++i) {
+    const double z = 0.5 * h - h * i / stacks;
+    for (int j = 0; j < slices; ++j) {
+      const double ph = 2 * M_PI * j / slices;
+      m.vertices.emplace_back(r * std::cos(ph), r * std::sin(ph), z);
+    }
+  }
+  m.vertices.emplace_back(0, 0, -0.5 * h);
+  const int south = static_cast<int>(m.vertices.size()) - 1;
+  auto ring = [&](int i, int j) { return 1 + i * slices + (j % slices); };
+  for (int j = 0; j < slices; ++j) m.faces.push_back({0, ring(0, j), ring(0, j + 1)});
+  for (int i = 0; i < stacks; ++i)
+    for (int j = 0; j < slices; ++j) {
+      m.faces.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+      m.faces.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+    }
+  for (int j = 0; j < slices; ++j) m.faces.push_back({south, ring(stacks, j + 1), ring(stacks, j)});
+  return m;
+}
+
 }  // namespace nbvgrasp::test
