@@ -277,35 +277,53 @@ TEST_P(GraspPhysicsTest, SphereGrippedAboveItsEquatorStaysOrIsSqueezedOutAsFrict
 
 // ---- rest: every catalog object resting upright on the table ----
 
-TEST_P(GraspPhysicsTest, EveryCatalogObjectRestsOnTheTableWithoutDrift) {
-  // One scene, every object upright on a grid 0.35 m apart, placed 0.5 mm above the table; after 1 s
-  // to settle no object may move more than 1 mm in the next 10 s.
+// One scene, every catalog object (and the test shapes) upright on a grid 0.35 m apart, placed
+// 0.5 mm above the table; after 1 s to settle no object may move more than 1 mm in the next 10 s.
+void expect_everything_rests(const std::string& engine, const ObjectCatalog& catalog) {
   sim::Scene scene;
   scene.name = "rest";
   scene.target_index = -1;
-  const std::vector<std::string> ids = catalog_->ids();
+  const std::vector<std::string> ids = catalog.ids();
   for (std::size_t k = 0; k < ids.size(); ++k) {
-    const ObjectInfo& info = catalog_->get(ids[k]);
+    const ObjectInfo& info = catalog.get(ids[k]);
     const double x = 0.35 * static_cast<double>(k % 6) - 0.9;
     const double y = 0.35 * static_cast<double>(k / 6) - 0.9;
     scene.objects.push_back({ids[k], test::make_pose({x, y, 0.0005 - info.bbox_min.z()})});
   }
-  scene_ = scene;
   sim::BackendSetup setup;
-  setup.scene = &scene_;
-  setup.catalog = catalog_;
+  setup.scene = &scene;
+  setup.catalog = &catalog;
   setup.physics = PhysicsConfig();
-  auto b = sim::make_backend(GetParam(), setup);
+  auto b = sim::make_backend(engine, setup);
   b->step(1.0);
   std::vector<Pose> settled;
   for (int i = 0; i < b->num_objects(); ++i) settled.push_back(b->object_pose(i));
   b->step(10.0);
+  double worst = 0.0;
+  std::string worst_id;
   for (int i = 0; i < b->num_objects(); ++i) {
     const double drift = translation_distance(b->object_pose(i), settled[i]);
     EXPECT_LT(drift, 1e-3) << ids[i];
-    if (drift > 1e-4)
-      std::cout << "[" << GetParam() << "] " << ids[i] << " drifted " << drift * 1e3 << " mm\n";
+    if (drift > worst) {
+      worst = drift;
+      worst_id = ids[i];
+    }
   }
+  std::cout << "[" << engine << "] largest drift in 10 s: " << worst * 1e3 << " mm (" << worst_id
+            << ")\n";
+}
+
+TEST_P(GraspPhysicsTest, EveryCatalogObjectRestsOnTheTableWithoutDrift) {
+  if (GetParam() == "simbody")
+    GTEST_SKIP() << "Simbody integrates the 30 resting meshes for 11 s in 4-13 min on 2 cores: "
+                    "run DISABLED_EveryCatalogObjectRestsOnTheTableWithoutDriftFull with "
+                    "--gtest_also_run_disabled_tests (docs/PHYSICS.md has its numbers)";
+  expect_everything_rests(GetParam(), *catalog_);
+}
+
+// The same on every engine, Simbody included; minutes long, run by hand.
+TEST_P(GraspPhysicsTest, DISABLED_EveryCatalogObjectRestsOnTheTableWithoutDriftFull) {
+  expect_everything_rests(GetParam(), *catalog_);
 }
 
 // ---- the grasp a person would choose on the catalog's YCB objects ----
