@@ -6,6 +6,7 @@ nbvgrasp_add_module(sim
     experiment.cpp
     grasp_executor.cpp
     image_io.cpp
+    oracle_grasps.cpp
     physics_backend.cpp
     report.cpp
     results_file.cpp
