@@ -8,6 +8,7 @@ add_executable(nbvgrasp
   scene_command.cpp
   grasp_command.cpp
   compare_backends_command.cpp
+  graspability_command.cpp
   trial_command.cpp
   objects_command.cpp)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_core nbvgrasp_eval CLI11::CLI11 nlohmann_json::nlohmann_json)

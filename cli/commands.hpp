@@ -21,5 +21,6 @@ void register_report_command(CLI::App& app, const GlobalOptions& global);
 void register_scene_command(CLI::App& app, const GlobalOptions& global);
 void register_grasp_command(CLI::App& app, const GlobalOptions& global);
 void register_compare_backends_command(CLI::App& app, const GlobalOptions& global);
+void register_graspability_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace nbvgrasp::cli

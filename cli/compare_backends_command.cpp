@@ -18,6 +18,7 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/backend_comparison.hpp"
+#include "nbvgrasp/sim/oracle_grasps.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/sim/scene_generator.hpp"
 
@@ -34,6 +35,7 @@ struct CompareCliOptions {
   std::vector<std::string> backends{"ode", "simbody"};
   std::vector<std::string> scene_files;
   double settle_time = 0.2;
+  std::string grasps = "detector";  // detector | oracle
 };
 
 std::string scene_file_name(int index) {
@@ -56,6 +58,8 @@ void run_compare(const CompareCliOptions& o, const GlobalOptions& g) {
   if (o.backends[0] == o.backends[1]) throw InputError("--backends: the two engines must differ");
   if (o.scene_files.empty() && o.scenes < 1) throw InputError("--scenes: need at least 1");
   if (o.grasps_per_scene < 1) throw InputError("--grasps-per-scene: need at least 1");
+  if (o.grasps != "detector" && o.grasps != "oracle")
+    throw InputError("--grasps: expected detector or oracle, got '" + o.grasps + "'");
   Config config = o.config.load(g);
   config.validate();
   backends::register_builtin_backends();
@@ -99,7 +103,15 @@ void run_compare(const CompareCliOptions& o, const GlobalOptions& g) {
     const std::filesystem::path scene_path = out / "scenes" / scene_file_name(i);
     sim::save_scene(scene_path.string(), source);
     const sim::Scene scene = sim::load_scene(scene_path.string(), catalog);
-    const auto grasps = sim::plan_target_grasps(scene, catalog, config, views, o.grasps_per_scene);
+    std::vector<grasp::Grasp> grasps;
+    if (o.grasps == "oracle") {
+      sim::OracleGraspOptions oo;
+      oo.max_grasps = o.grasps_per_scene;
+      oo.seed = scene.seed;
+      grasps = sim::sample_oracle_grasps(scene, catalog, scene.target_index, oo);
+    } else {
+      grasps = sim::plan_target_grasps(scene, catalog, config, views, o.grasps_per_scene);
+    }
     if (!g.json)
       std::cerr << "compare-backends: scene " << i + 1 << "/" << num_scenes << " (" << scene.name
                 << "), target '" << scene.target_class << "': " << grasps.size() << " grasps\n";
@@ -165,6 +177,10 @@ void register_compare_backends_command(CLI::App& app, const GlobalOptions& globa
   cmd->add_option("--scene", opts->scene_files,
                   "Use these scene files instead of generated scenes (repeatable)")
       ->check(CLI::ExistingFile);
+  cmd->add_option("--grasps", opts->grasps,
+                  "Where the grasps come from: detector (planned on a TSDF fused from the fixed "
+                  "views) or oracle (antipodal grasps on the target's true mesh, docs/ENGINES.md)")
+      ->capture_default_str();
   cmd->add_option("--settle", opts->settle_time,
                   "Seconds each engine lets the loaded scene settle before a grasp")
       ->capture_default_str();

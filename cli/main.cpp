@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   nbvgrasp::cli::register_scene_command(app, global);
   nbvgrasp::cli::register_grasp_command(app, global);
   nbvgrasp::cli::register_compare_backends_command(app, global);
+  nbvgrasp::cli::register_graspability_command(app, global);
 
   try {
     app.parse(argc, argv);

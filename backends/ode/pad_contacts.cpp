@@ -63,7 +63,8 @@ PadContactMesh::PadContactMesh(const std::vector<double>& xyz,
   if (xyz.size() % 3 != 0 || corners.size() % 3 != 0)
     throw std::invalid_argument("PadContactMesh: vertex and corner arrays must hold triples");
   const std::size_t n = xyz.size() / 3;
-  for (std::size_t i = 0; i < n; ++i) vertices_.emplace_back(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  for (std::size_t i = 0; i < n; ++i)
+    vertices_.emplace_back(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
   for (const auto& v : vertices_) {
@@ -104,8 +105,8 @@ PadContactMesh::PadContactMesh(const std::vector<double>& xyz,
       if (normals_[f].dot(vertex_normals_[faces_[f][j]]) < cos_smooth) smooth_[faces_[f][j]] = 0;
 }
 
-int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts,
-                            dContactGeom* contacts, int skip) const {
+int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dContactGeom* contacts,
+                            int skip) const {
   if (max_contacts <= 0) return 0;
   dVector3 lengths;
   dGeomBoxGetLengths(box, lengths);
@@ -146,8 +147,8 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts,
     if (smooth_[i]) {
       // Along the surface normal: how far the vertex is inside the pad in that direction, bounded
       // by the face's gap over the obliqueness.
-      candidates_.push_back({Rb * p + pb, Rm * (-vertex_normals_[i]),
-                             depth / std::max(0.5, facing)});
+      candidates_.push_back(
+          {Rb * p + pb, Rm * (-vertex_normals_[i]), depth / std::max(0.5, facing)});
     } else {
       candidates_.push_back({Rb * p + pb, Rb * n, depth});
     }
@@ -225,7 +226,8 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts,
         dist[i] = std::min(dist[i], (candidates_[i].position - last).norm());
         if (dist[i] <= 0.0) continue;
         if (next < 0 || dist[i] > dist[next] + 1e-9 ||
-            (std::abs(dist[i] - dist[next]) <= 1e-9 && candidates_[i].depth > candidates_[next].depth))
+            (std::abs(dist[i] - dist[next]) <= 1e-9 &&
+             candidates_[i].depth > candidates_[next].depth))
           next = i;
       }
       if (next < 0) break;

@@ -18,8 +18,8 @@
 #include <array>
 #include <vector>
 
-#include <Eigen/Core>
 #include <ode/ode.h>
+#include <Eigen/Core>
 
 namespace nbvgrasp::backends::ode_internal {
 
@@ -47,9 +47,9 @@ class PadContactMesh {
   std::vector<Eigen::Vector3d> vertex_normals_;  // area-weighted outward normals
   std::vector<char> smooth_;  // every adjacent face within kSmoothAngle of the vertex normal
   std::vector<std::array<int, 3>> faces_;
-  std::vector<Eigen::Vector3d> normals_;   // outward unit face normals
-  std::vector<Eigen::Vector3d> centers_;   // face bounding-sphere centres
-  std::vector<double> radii_;              // face bounding-sphere radii
+  std::vector<Eigen::Vector3d> normals_;              // outward unit face normals
+  std::vector<Eigen::Vector3d> centers_;              // face bounding-sphere centres
+  std::vector<double> radii_;                         // face bounding-sphere radii
   Eigen::Vector3d center_ = Eigen::Vector3d::Zero();  // mesh bounding sphere
   double radius_ = 0.0;
   mutable std::vector<Candidate> candidates_;
