@@ -36,14 +36,16 @@ void BM_RenderBoardView(benchmark::State& state) {
   ro.supersampling = static_cast<int>(state.range(0));
   Rng rng = make_rng(1, "bm");
   const Pose T = view();
-  for (auto _ : state) benchmark::DoNotOptimize(render_board_view(board, CameraModel{}, T, ro, rng));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(render_board_view(board, CameraModel{}, T, ro, rng));
 }
 BENCHMARK(BM_RenderBoardView)->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
 
 void BM_DetectCharuco(benchmark::State& state) {
   const BoardSpec board = default_synthetic_board();
   Rng rng = make_rng(1, "bm");
-  const Image<std::uint8_t> img = render_board_view(board, CameraModel{}, view(), RenderOptions{}, rng);
+  const Image<std::uint8_t> img =
+      render_board_view(board, CameraModel{}, view(), RenderOptions{}, rng);
   for (auto _ : state) benchmark::DoNotOptimize(detect_board(img, board));
 }
 BENCHMARK(BM_DetectCharuco)->Unit(benchmark::kMillisecond);
@@ -58,7 +60,8 @@ BENCHMARK(BM_CalibrateDetectedFrames)->Unit(benchmark::kMillisecond);
 void BM_ClosedFormPark(benchmark::State& state) {
   const Recording rec = load_recording(recording_dir());
   const DetectionReport det = detect_recording(rec);
-  for (auto _ : state) benchmark::DoNotOptimize(initial_hand_eye(det.observations, rec.camera, HandEyeMethod::kPark));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(initial_hand_eye(det.observations, rec.camera, HandEyeMethod::kPark));
 }
 BENCHMARK(BM_ClosedFormPark)->Unit(benchmark::kMillisecond);
 

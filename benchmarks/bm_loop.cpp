@@ -1,10 +1,10 @@
 // One policy update of the closed loop (ActiveGraspPlanner at the default config): fuse the tick's
 // frame (oracle detector, TSDF, semantic grid), detect grasps on the map, eq. 6 filter, stability,
-// information gain over the 64 candidates and the choice of x_d. The map is the shipped occluded scene
-// after three frames of a trial's start; every iteration fuses one more pre-rendered frame from a
-// short arc and ticks, as a trial does once per second. Rendering is the simulated sensor, not
-// planner compute, and happens before the timing. docs/PERFORMANCE.md records the numbers (target:
-// median <= 25 ms on one core).
+// information gain over the 64 candidates and the choice of x_d. The map is the shipped occluded
+// scene after three frames of a trial's start; every iteration fuses one more pre-rendered frame
+// from a short arc and ticks, as a trial does once per second. Rendering is the simulated sensor,
+// not planner compute, and happens before the timing. docs/PERFORMANCE.md records the numbers
+// (target: median <= 25 ms on one core).
 //
 // Run: build/benchmarks/bm_loop --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 
@@ -27,7 +27,8 @@ namespace {
 struct TickFixture {
   Config config;
   ObjectCatalog catalog = ObjectCatalog::load(default_data_dir() + "/objects/catalog.json");
-  sim::Scene scene = sim::load_scene(default_data_dir() + "/scenes/occluded_soup_can.json", catalog);
+  sim::Scene scene =
+      sim::load_scene(default_data_dir() + "/scenes/occluded_soup_can.json", catalog);
   std::vector<perception::Observation> frames;
   std::vector<planning::ViewCandidate> candidates;
 
@@ -41,8 +42,8 @@ struct TickFixture {
     // The initial view, then 5 cm steps along an arc: the frames a 1 Hz loop fuses at its ticks.
     for (int k = 0; k < 16; ++k) {
       const Pose T = hemisphere_view(c, r, deg_to_rad(180.0 - 6.4 * k), deg_to_rad(40.0 + 2.0 * k));
-      sim::RgbdFrame f = renderer.render(T, config.camera.intrinsics, config.camera.near, config.camera.far,
-                                         sim::RenderChannels::kDepthInstance);
+      sim::RgbdFrame f = renderer.render(T, config.camera.intrinsics, config.camera.near,
+                                         config.camera.far, sim::RenderChannels::kDepthInstance);
       perception::Observation obs;
       obs.depth = std::move(f.depth);
       obs.instance = std::move(f.instance);
@@ -52,8 +53,9 @@ struct TickFixture {
       frames.push_back(std::move(obs));
     }
     // The 64 Fibonacci directions, unfiltered (no IK), so that exactly 64 candidates are scored.
-    planning::ViewSampler sampler(planning::ViewSamplerOptions::from_config(config),
-                                  [](const Pose&, const planning::Joints& q) { return std::optional(q); });
+    planning::ViewSampler sampler(
+        planning::ViewSamplerOptions::from_config(config),
+        [](const Pose&, const planning::Joints& q) { return std::optional(q); });
     for (const auto& [az, el] : sampler.directions()) {
       planning::ViewCandidate v;
       v.T_world_camera = hemisphere_view(c, r, az, el);
@@ -66,9 +68,9 @@ struct TickFixture {
 void BM_PlannerTick(benchmark::State& state) {
   static TickFixture f;
   Config config = f.config;
-  config.planner.max_views = 1000;         // never abort on the budget
-  config.grasp.stability_window = 1000;    // never stable: every tick plans
-  config.planner.reached_radius = 0.0;     // score all 64 candidates every tick
+  config.planner.max_views = 1000;       // never abort on the budget
+  config.grasp.stability_window = 1000;  // never stable: every tick plans
+  config.planner.reached_radius = 0.0;   // score all 64 candidates every tick
   loop::ActiveGraspPlanner planner(config, f.scene.target_class, 0);
   planner.set_candidates(f.candidates);
   for (int k = 0; k < 3; ++k) {

@@ -120,9 +120,9 @@ void BM_BackendConstruct(benchmark::State& state, const std::string& engine) {
 }  // namespace nbvgrasp
 
 int main(int argc, char** argv) {
+  using nbvgrasp::BM_BackendConstruct;
   using nbvgrasp::BM_GraspExecute;
   using nbvgrasp::BM_SceneGenerate;
-  using nbvgrasp::BM_BackendConstruct;
   benchmark::RegisterBenchmark("BM_BackendConstruct/ode", BM_BackendConstruct, std::string("ode"))
       ->Unit(benchmark::kMillisecond)
       ->UseRealTime();

@@ -50,7 +50,8 @@ const std::string& recording() {
     writer.write_meta(meta, Config());
     for (int i = 0; i < kFrames; ++i)
       writer.write_frame(i, frames().frames[static_cast<std::size_t>(i)].observation,
-                         frames().frames[static_cast<std::size_t>(i)].detections, i % kTickEvery == 0);
+                         frames().frames[static_cast<std::size_t>(i)].detections,
+                         i % kTickEvery == 0);
     return pattern;
   }();
   return dir;
@@ -62,18 +63,19 @@ struct NullBuffer : std::streambuf {
 
 void BM_ReplayRecording(benchmark::State& state) {
   const replay::Sequence seq = replay::load_sequence(recording());
-  const replay::SessionSetup setup =
-      replay::setup_for(seq, load_config(seq.meta.config_path), "", std::nullopt, NBVGRASP_TEST_DATA_DIR);
+  const replay::SessionSetup setup = replay::setup_for(seq, load_config(seq.meta.config_path), "",
+                                                       std::nullopt, NBVGRASP_TEST_DATA_DIR);
   NullBuffer null;
   std::ostream sink(&null);
   for (auto _ : state) {
     const replay::Sequence s = replay::load_sequence(recording());
-    const replay::ReplaySummary summary = replay::run_replay(s, setup, replay::ReplayOptions(), sink);
+    const replay::ReplaySummary summary =
+        replay::run_replay(s, setup, replay::ReplayOptions(), sink);
     benchmark::DoNotOptimize(summary.frames);
   }
   state.SetItemsProcessed(state.iterations() * kFrames);
-  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations() * kFrames),
-                                                      benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * kFrames), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ReplayRecording)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
@@ -87,7 +89,8 @@ void BM_ReplayFuseOnly(benchmark::State& state) {
     const replay::StepResult step = session.process(frames().frames[i++ % kFrames], false);
     benchmark::DoNotOptimize(step.map.tsdf_hash);
   }
-  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ReplayFuseOnly)->Unit(benchmark::kMillisecond);
 
@@ -97,14 +100,17 @@ std::string frame_line(const replay::LoadedFrame& f, int id) {
   nlohmann::json m;
   m["type"] = "frame";
   m["id"] = id;
-  m["depth"] = {{"png_base64", replay::encode_base64(replay::encode_depth_png(f.observation.depth, 1000.0))}};
-  m["T_base_camera"] = {{"position", {p.x(), p.y(), p.z()}}, {"quaternion", {q[0], q[1], q[2], q[3]}}};
+  m["depth"] = {
+      {"png_base64", replay::encode_base64(replay::encode_depth_png(f.observation.depth, 1000.0))}};
+  m["T_base_camera"] = {{"position", {p.x(), p.y(), p.z()}},
+                        {"quaternion", {q[0], q[1], q[2], q[3]}}};
   nlohmann::json dets = nlohmann::json::array();
   for (const auto& d : f.detections)
     if (d.class_name != "table")
-      dets.push_back({{"class", d.class_name},
-                      {"confidence", d.confidence},
-                      {"mask", {{"png_base64", replay::encode_base64(replay::encode_mask_png(d.mask))}}}});
+      dets.push_back(
+          {{"class", d.class_name},
+           {"confidence", d.confidence},
+           {"mask", {{"png_base64", replay::encode_base64(replay::encode_mask_png(d.mask))}}}});
   m["detections"] = dets;
   return m.dump();
 }
@@ -114,7 +120,8 @@ std::string frame_line(const replay::LoadedFrame& f, int id) {
 // the view budget answers without computing gains.
 void BM_ServeFrameLatency(benchmark::State& state) {
   std::vector<std::string> lines;
-  for (int i = 0; i < kFrames; ++i) lines.push_back(frame_line(frames().frames[static_cast<std::size_t>(i)], i));
+  for (int i = 0; i < kFrames; ++i)
+    lines.push_back(frame_line(frames().frames[static_cast<std::size_t>(i)], i));
   replay::ServeOptions options;
   options.setup.target_class = frames().target_class;
   options.setup.candidates = candidates();
@@ -130,7 +137,8 @@ void BM_ServeFrameLatency(benchmark::State& state) {
     }
     const auto start = std::chrono::steady_clock::now();
     const std::string reply = serve->handle_line(lines[i++ % lines.size()]);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
     benchmark::DoNotOptimize(reply.data());
   }
   if (serve->errors() > 0) state.SkipWithError("serve answered an error");

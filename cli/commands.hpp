@@ -6,7 +6,7 @@ namespace nbvgrasp::cli {
 
 /// Options every subcommand shares.
 struct GlobalOptions {
-  bool json = false;   ///< quiet, machine-readable output
+  bool json = false;  ///< quiet, machine-readable output
   std::string data_dir;
 };
 

@@ -50,8 +50,9 @@ void run_grasp(const GraspOptions& o, const GlobalOptions& g) {
   const sim::Scene scene = sim::load_scene(o.scene, catalog);
 
   const std::vector<double> gv = parse_numbers(o.grasp, "--grasp");
-  if (gv.size() != 8) throw InputError("--grasp: expected x,y,z,qx,qy,qz,qw,width (8 numbers), got " +
-                                       std::to_string(gv.size()));
+  if (gv.size() != 8)
+    throw InputError("--grasp: expected x,y,z,qx,qy,qz,qw,width (8 numbers), got " +
+                     std::to_string(gv.size()));
   const Pose T_grasp = pose_from_xyz_quat(Eigen::Vector3d(gv[0], gv[1], gv[2]),
                                           Eigen::Vector4d(gv[3], gv[4], gv[5], gv[6]), "--grasp");
   const int target = o.target >= 0 ? o.target : scene.target_index;
@@ -59,8 +60,10 @@ void run_grasp(const GraspOptions& o, const GlobalOptions& g) {
     throw InputError(o.scene + ": no target: the scene has no target_index; give --target");
 
   robot::Joints q0;
-  if (o.start == "ready") q0 = model.ready();
-  else if (o.start == "active_grasp") q0 = model.active_grasp_start();
+  if (o.start == "ready")
+    q0 = model.ready();
+  else if (o.start == "active_grasp")
+    q0 = model.active_grasp_start();
   else {
     const auto v = parse_numbers(o.start, "--start");
     if (v.size() != 7) throw InputError("--start: expected ready, active_grasp or 7 joint angles");
@@ -84,15 +87,18 @@ void run_grasp(const GraspOptions& o, const GlobalOptions& g) {
 
 void register_grasp_command(CLI::App& app, const GlobalOptions& global) {
   auto opts = std::make_shared<GraspOptions>();
-  CLI::App* cmd = app.add_subcommand("grasp", "Execute one grasp on a scene in the physics engine; prints the outcome as JSON");
+  CLI::App* cmd = app.add_subcommand(
+      "grasp", "Execute one grasp on a scene in the physics engine; prints the outcome as JSON");
   cmd->add_option("--scene", opts->scene, "Scene JSON")->required()->check(CLI::ExistingFile);
   cmd->add_option("--grasp", opts->grasp,
                   "Grasp frame (VGN: z approach, y closing, origin between the pads) and width: "
                   "x,y,z,qx,qy,qz,qw,width")
       ->required();
   cmd->add_option("--backend", opts->backend, "Physics engine (default: physics.backend)");
-  cmd->add_option("--target", opts->target, "Object index that should be grasped (default: the scene's target)");
-  cmd->add_option("--start", opts->start, "Arm start: ready, active_grasp or q1,...,q7")->capture_default_str();
+  cmd->add_option("--target", opts->target,
+                  "Object index that should be grasped (default: the scene's target)");
+  cmd->add_option("--start", opts->start, "Arm start: ready, active_grasp or q1,...,q7")
+      ->capture_default_str();
   opts->config.add(cmd);
   cmd->callback([opts, &global] { run_grasp(*opts, global); });
 }

@@ -6,7 +6,9 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"nbvgrasp: semantic-aware next-best-view active grasping (simulation, calibration, evaluation)"};
+  CLI::App app{
+      "nbvgrasp: semantic-aware next-best-view active grasping (simulation, calibration, "
+      "evaluation)"};
   app.require_subcommand(1);
   // Global flags are accepted after the subcommand too (`nbvgrasp trial ... --json`): a subcommand
   // hands options it does not know to the app.
@@ -14,7 +16,8 @@ int main(int argc, char** argv) {
   nbvgrasp::cli::GlobalOptions global;
   global.data_dir = nbvgrasp::default_data_dir();
   app.add_flag("--json", global.json, "Quiet, machine-readable output");
-  app.add_option("--data", global.data_dir, "Data directory (objects, robots, configs)")->capture_default_str();
+  app.add_option("--data", global.data_dir, "Data directory (objects, robots, configs)")
+      ->capture_default_str();
 
   nbvgrasp::cli::register_objects_command(app, global);
   nbvgrasp::cli::register_trial_command(app, global);

@@ -15,8 +15,10 @@ struct ReportCliOptions {
 void run_report_command(const ReportCliOptions& o, const GlobalOptions& g) {
   const sim::Report report = sim::build_report(o.files);
   for (const auto& w : report.warnings) std::cerr << "warning: " << w << "\n";
-  if (g.json) std::cout << sim::report_json(report) << "\n";
-  else std::cout << sim::report_markdown(report);
+  if (g.json)
+    std::cout << sim::report_json(report) << "\n";
+  else
+    std::cout << sim::report_markdown(report);
   if (!o.out.empty()) {
     const auto files = sim::write_report(report, o.out);
     if (!g.json)
@@ -29,11 +31,14 @@ void run_report_command(const ReportCliOptions& o, const GlobalOptions& g) {
 void register_report_command(CLI::App& app, const GlobalOptions& global) {
   auto opts = std::make_shared<ReportCliOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "report", "Tables (Markdown, CSV) and plots in the paper's format from experiment JSONL results");
-  cmd->add_option("files", opts->files, "Result files (results/*.jsonl; shards may be given together)")
+      "report",
+      "Tables (Markdown, CSV) and plots in the paper's format from experiment JSONL results");
+  cmd->add_option("files", opts->files,
+                  "Result files (results/*.jsonl; shards may be given together)")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--out", opts->out, "Write report.md, report.csv and the PNG plots into this folder");
+  cmd->add_option("--out", opts->out,
+                  "Write report.md, report.csv and the PNG plots into this folder");
   cmd->callback([opts, &global] { run_report_command(*opts, global); });
 }
 

@@ -36,7 +36,9 @@ void run_generate(const SceneOptions& o, const GlobalOptions& g) {
   so.max_objects = o.max_objects;
   so.max_attempts = o.max_attempts;
   const sim::SceneGenerator generator(catalog, config, so);
-  if (!g.json) std::cerr << "generating a " << o.kind << " scene (seed " << o.seed << ", " << so.backend << ")...\n";
+  if (!g.json)
+    std::cerr << "generating a " << o.kind << " scene (seed " << o.seed << ", " << so.backend
+              << ")...\n";
   const sim::GeneratedScene gen = generator.generate(o.seed);
   sim::save_scene(o.out, gen.scene);
   const sim::Scene& s = gen.scene;
@@ -56,9 +58,9 @@ void run_generate(const SceneOptions& o, const GlobalOptions& g) {
     std::cout << j.dump() << "\n";
   } else {
     for (const auto& r : gen.rejections) std::cerr << "  rejected " << r << "\n";
-    std::cout << "wrote " << o.out << ": " << s.objects.size() << " objects, target " << s.objects[s.target_index].id
-              << " (\"" << s.target_class << "\"), occlusion " << s.occlusion << ", " << gen.attempts
-              << " attempt(s)\n";
+    std::cout << "wrote " << o.out << ": " << s.objects.size() << " objects, target "
+              << s.objects[s.target_index].id << " (\"" << s.target_class << "\"), occlusion "
+              << s.occlusion << ", " << gen.attempts << " attempt(s)\n";
   }
 }
 
@@ -68,16 +70,22 @@ void register_scene_command(CLI::App& app, const GlobalOptions& global) {
   auto opts = std::make_shared<SceneOptions>();
   CLI::App* scene = app.add_subcommand("scene", "Generate settled clutter scenes");
   scene->require_subcommand(1);
-  CLI::App* gen = scene->add_subcommand(
-      "generate", "Place 4-8 catalog objects in W, settle them with the physics engine and pick an occluded target");
+  CLI::App* gen = scene->add_subcommand("generate",
+                                        "Place 4-8 catalog objects in W, settle them with the "
+                                        "physics engine and pick an occluded target");
   gen->add_option("--seed", opts->seed, "Seed of the scene (same seed, same scene)")->required();
   gen->add_option("--kind", opts->kind, "packed (upright) or pile (dropped)")
       ->capture_default_str()
       ->check(CLI::IsMember({"packed", "pile"}));
-  gen->add_option("--backend", opts->backend, "Physics engine that settles the scene (default: physics.backend)");
+  gen->add_option("--backend", opts->backend,
+                  "Physics engine that settles the scene (default: physics.backend)");
   gen->add_option("--out", opts->out, "Scene JSON to write")->required();
-  gen->add_option("--min-objects", opts->min_objects, "Fewest objects")->capture_default_str()->check(CLI::Range(1, 20));
-  gen->add_option("--max-objects", opts->max_objects, "Most objects")->capture_default_str()->check(CLI::Range(1, 20));
+  gen->add_option("--min-objects", opts->min_objects, "Fewest objects")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 20));
+  gen->add_option("--max-objects", opts->max_objects, "Most objects")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 20));
   gen->add_option("--max-attempts", opts->max_attempts, "Attempts before giving up")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));

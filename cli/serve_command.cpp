@@ -6,12 +6,12 @@
 
 #include "commands.hpp"
 #include "config_options.hpp"
-#include "replay_options.hpp"
 #include "nbvgrasp/calib/calibration_io.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/replay/pipeline.hpp"
 #include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/replay/serve.hpp"
+#include "replay_options.hpp"
 
 namespace nbvgrasp::cli {
 
@@ -45,23 +45,29 @@ void run_serve_command(const ServeCliOptions& o, const GlobalOptions& g) {
     if (!in) throw InputError(o.meta + ": cannot open");
     std::stringstream text;
     text << in.rdbuf();
-    seq.meta = replay::parse_meta(text.str(), o.meta, std::filesystem::path(o.meta).parent_path().string());
+    seq.meta = replay::parse_meta(text.str(), o.meta,
+                                  std::filesystem::path(o.meta).parent_path().string());
   }
   if (!o.camera_info.empty()) {
     seq.meta.camera = calib::load_camera_yaml(o.camera_info);
     if (seq.meta.camera.has_distortion())
-      throw InputError(o.camera_info + ": non-zero distortion; the planner needs rectified depth images");
+      throw InputError(o.camera_info +
+                       ": non-zero distortion; the planner needs rectified depth images");
     seq.meta.has_camera = true;
   }
   if (!seq.meta.has_camera)
-    throw InputError("serve needs the depth camera's intrinsics: --camera-info camera_info.yaml (or --meta meta.json)");
+    throw InputError(
+        "serve needs the depth camera's intrinsics: --camera-info camera_info.yaml (or --meta "
+        "meta.json)");
   ConfigOptions config_options = o.config;
-  if (config_options.file.empty() && !seq.meta.config_path.empty()) config_options.file = seq.meta.config_path;
+  if (config_options.file.empty() && !seq.meta.config_path.empty())
+    config_options.file = seq.meta.config_path;
   Config config = config_options.load(g);
   if (!o.policy.empty()) config.planner.policy = o.policy;
   replay::ServeOptions options;
-  options.setup = replay::setup_for(seq, config, o.target, parse_candidate_source(o.candidates), g.data_dir,
-                                    o.meta.empty() ? std::optional<std::uint64_t>(o.seed) : std::nullopt);
+  options.setup =
+      replay::setup_for(seq, config, o.target, parse_candidate_source(o.candidates), g.data_dir,
+                        o.meta.empty() ? std::optional<std::uint64_t>(o.seed) : std::nullopt);
   options.setup.timing = o.timing;
   options.intrinsics = seq.meta.camera.intrinsics;
   options.depth_scale = o.depth_scale;
@@ -75,9 +81,10 @@ void run_serve_command(const ServeCliOptions& o, const GlobalOptions& g) {
   options.out_dir = o.out;
   replay::ServeSession session(options);
   if (!g.json)
-    std::cerr << "serve: target '" << options.setup.target_class << "', policy " << options.setup.config.planner.policy
-              << ", " << options.setup.candidates.size() << " candidate views, camera " << options.intrinsics.width
-              << " x " << options.intrinsics.height << "; one JSON message per line\n";
+    std::cerr << "serve: target '" << options.setup.target_class << "', policy "
+              << options.setup.config.planner.policy << ", " << options.setup.candidates.size()
+              << " candidate views, camera " << options.intrinsics.width << " x "
+              << options.intrinsics.height << "; one JSON message per line\n";
   if (!o.socket.empty()) {
     replay::serve_unix_socket(session, o.socket, g.json ? nullptr : &std::cerr);
   } else {
@@ -92,28 +99,36 @@ void run_serve_command(const ServeCliOptions& o, const GlobalOptions& g) {
 
 void register_serve_command(CLI::App& app, const GlobalOptions& global) {
   auto opts = std::make_shared<ServeCliOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "serve", "Run the planner as a service: JSON lines with frames in, next-best views and grasps out (docs/REPLAY.md)");
+  CLI::App* cmd = app.add_subcommand("serve",
+                                     "Run the planner as a service: JSON lines with frames in, "
+                                     "next-best views and grasps out (docs/REPLAY.md)");
   opts->config.add(cmd);
   cmd->add_option("--target", opts->target, "Target class (text prompt)");
-  cmd->add_option("--camera-info", opts->camera_info, "Depth camera intrinsics (ROS camera_info style YAML)")
+  cmd->add_option("--camera-info", opts->camera_info,
+                  "Depth camera intrinsics (ROS camera_info style YAML)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--meta", opts->meta, "A recording's meta.json: intrinsics, target, candidates, config")
+  cmd->add_option("--meta", opts->meta,
+                  "A recording's meta.json: intrinsics, target, candidates, config")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--camera-calibration", opts->camera_calibration,
-                  "calib.yaml from `nbvgrasp calibrate`: T_flange_camera for messages with flange poses")
+  cmd->add_option(
+         "--camera-calibration", opts->camera_calibration,
+         "calib.yaml from `nbvgrasp calibrate`: T_flange_camera for messages with flange poses")
       ->check(CLI::ExistingFile);
   cmd->add_option("--policy", opts->policy, "View policy; default planner.policy of the config");
   cmd->add_option("--seed", opts->seed, "Planner seed (random policy)")->capture_default_str();
-  cmd->add_option("--candidates", opts->candidates,
-                  "Candidate views: sample-ik (Panda-reachable, default), sample-all, list (from --meta)");
+  cmd->add_option(
+      "--candidates", opts->candidates,
+      "Candidate views: sample-ik (Panda-reachable, default), sample-all, list (from --meta)");
   cmd->add_option("--classes", opts->classes,
                   "Comma-separated detection classes the client may send besides the target");
-  cmd->add_option("--depth-scale", opts->depth_scale, "Units per metre of 16-bit depth PNGs (1000 = mm)")
+  cmd->add_option("--depth-scale", opts->depth_scale,
+                  "Units per metre of 16-bit depth PNGs (1000 = mm)")
       ->capture_default_str();
   cmd->add_option("--socket", opts->socket, "Listen on this UNIX socket instead of stdin/stdout");
-  cmd->add_option("--base-dir", opts->base_dir, "Folder that relative image paths in messages are relative to");
-  cmd->add_option("--out", opts->out, "Write the map pictures (PLY, NPY, strip.png) here at the end");
+  cmd->add_option("--base-dir", opts->base_dir,
+                  "Folder that relative image paths in messages are relative to");
+  cmd->add_option("--out", opts->out,
+                  "Write the map pictures (PLY, NPY, strip.png) here at the end");
   cmd->add_flag("--timing", opts->timing, "Add wall-clock milliseconds to every reply");
   cmd->callback([opts, &global] { run_serve_command(*opts, global); });
 }

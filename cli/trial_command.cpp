@@ -8,9 +8,9 @@
 #include "nbvgrasp/calib/calibration_io.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
+#include "nbvgrasp/loop/trial.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "nbvgrasp/loop/trial.hpp"
 
 namespace nbvgrasp::cli {
 namespace {
@@ -34,7 +34,8 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
   config.validate();
   backends::register_builtin_backends();
   const ObjectCatalog catalog = ObjectCatalog::load(g.data_dir + "/objects/catalog.json");
-  const std::string scene_path = o.scene.empty() ? g.data_dir + "/scenes/occluded_soup_can.json" : o.scene;
+  const std::string scene_path =
+      o.scene.empty() ? g.data_dir + "/scenes/occluded_soup_can.json" : o.scene;
   const sim::Scene scene = sim::load_scene(scene_path, catalog);
   const robot::PandaModel robot(robot::load_robot_description(g.data_dir + "/robots/panda.yaml"));
   loop::TrialOptions options;
@@ -42,15 +43,19 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
   options.record_dir = o.record;
   options.metrics = o.metrics;
   if (!o.camera_calibration.empty())
-    options.believed_T_flange_camera = calib::load_camera_calibration(o.camera_calibration).T_flange_camera;
+    options.believed_T_flange_camera =
+        calib::load_camera_calibration(o.camera_calibration).T_flange_camera;
   if (!g.json)
     std::cerr << "trial: scene " << scene.name << ", target '" << scene.target_class << "', policy "
-              << config.planner.policy << ", backend " << config.physics.backend << ", seed " << o.seed << "\n";
+              << config.planner.policy << ", backend " << config.physics.backend << ", seed "
+              << o.seed << "\n";
   // Opened before the trial so an unwritable path fails at once, not after a minute of simulation.
   std::ofstream out;
   if (!o.out.empty()) {
     out.open(o.out, std::ios::app);
-    if (!out) throw InputError(o.out + ": cannot open for appending (does the folder exist and is it writable?)");
+    if (!out)
+      throw InputError(o.out +
+                       ": cannot open for appending (does the folder exist and is it writable?)");
   }
   const loop::TrialResult result = loop::run_trial(scene, catalog, robot, config, options);
   const std::string line = loop::trial_result_to_json(result);
@@ -61,12 +66,14 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
   if (g.json) {
     std::cout << line << "\n";
   } else {
-    std::cout << "outcome: " << loop::to_string(result.outcome) << " (" << result.outcome_type << ")"
-              << (result.message.empty() ? "" : ": " + result.message) << "\n"
-              << "views: " << result.views << ", search time " << result.search_time() << " s (robot "
-              << result.robot_time << " s + compute " << result.compute_time << " s)\n";
+    std::cout << "outcome: " << loop::to_string(result.outcome) << " (" << result.outcome_type
+              << ")" << (result.message.empty() ? "" : ": " + result.message) << "\n"
+              << "views: " << result.views << ", search time " << result.search_time()
+              << " s (robot " << result.robot_time << " s + compute " << result.compute_time
+              << " s)\n";
     if (result.grasp_executed)
-      std::cout << "grasp: quality " << result.grasp_quality << ", width " << result.grasp_width << " m\n";
+      std::cout << "grasp: quality " << result.grasp_quality << ", width " << result.grasp_width
+                << " m\n";
     if (!o.record.empty()) std::cout << "recorded to " << o.record << "\n";
   }
 }
@@ -75,21 +82,28 @@ void run_trial_command(const TrialCliOptions& o, const GlobalOptions& g) {
 
 void register_trial_command(CLI::App& app, const GlobalOptions& global) {
   auto opts = std::make_shared<TrialCliOptions>();
-  CLI::App* cmd = app.add_subcommand("trial", "Run one closed-loop active grasping trial in simulation");
+  CLI::App* cmd =
+      app.add_subcommand("trial", "Run one closed-loop active grasping trial in simulation");
   opts->config.add(cmd);
-  cmd->add_option("--backend", opts->backend, "Physics engine (ode, simbody); default physics.backend");
-  cmd->add_option("--policy", opts->policy,
-                  "View policy (initial, top, random, geometric-bbox, semantic); default planner.policy");
-  cmd->add_option("--seed", opts->seed, "Trial seed (detector, noise, random policy)")->capture_default_str();
-  cmd->add_option("--scene", opts->scene, "Scene JSON (default: <data>/scenes/occluded_soup_can.json)")
+  cmd->add_option("--backend", opts->backend,
+                  "Physics engine (ode, simbody); default physics.backend");
+  cmd->add_option(
+      "--policy", opts->policy,
+      "View policy (initial, top, random, geometric-bbox, semantic); default planner.policy");
+  cmd->add_option("--seed", opts->seed, "Trial seed (detector, noise, random policy)")
+      ->capture_default_str();
+  cmd->add_option("--scene", opts->scene,
+                  "Scene JSON (default: <data>/scenes/occluded_soup_can.json)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--record", opts->record, "Write per-view images, a strip and PLY files of the map here");
+  cmd->add_option("--record", opts->record,
+                  "Write per-view images, a strip and PLY files of the map here");
   cmd->add_option("--camera-calibration", opts->camera_calibration,
                   "calib.yaml from `nbvgrasp calibrate`: the extrinsic the planner believes")
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", opts->out, "Append the JSON record to this file");
   cmd->add_flag("--metrics", opts->metrics,
-                "Evaluate the map after every view against mesh ground truth (coverage, semantic precision/recall)");
+                "Evaluate the map after every view against mesh ground truth (coverage, semantic "
+                "precision/recall)");
   cmd->callback([opts, &global] { run_trial_command(*opts, global); });
 }
 

@@ -131,7 +131,8 @@ TEST(CompareBackendsCli, TwoScenesOneGraspEachCompleteAndCountsAddUp) {
             n);
   for (const char* engine : {"ode", "simbody"}) {
     int total = 0;
-    for (const auto& [type, count] : s["engines"][engine]["outcomes"].items()) total += count.get<int>();
+    for (const auto& [type, count] : s["engines"][engine]["outcomes"].items())
+      total += count.get<int>();
     EXPECT_EQ(total, n) << engine;
   }
   EXPECT_TRUE(std::filesystem::exists(out / "summary.md"));
@@ -140,10 +141,12 @@ TEST(CompareBackendsCli, TwoScenesOneGraspEachCompleteAndCountsAddUp) {
 }
 
 TEST(CompareBackendsCli, ABadEngineListIsAOneLineError) {
-  const test::CommandResult r = test::run_cli("compare-backends --backends ode,bullet --out /tmp/x");
+  const test::CommandResult r =
+      test::run_cli("compare-backends --backends ode,bullet --out /tmp/x");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("bullet"), std::string::npos) << r.output;
-  const test::CommandResult same = test::run_cli("compare-backends --backends ode,ode --out /tmp/x");
+  const test::CommandResult same =
+      test::run_cli("compare-backends --backends ode,ode --out /tmp/x");
   EXPECT_NE(same.exit_code, 0);
 }
 

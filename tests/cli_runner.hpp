@@ -2,10 +2,10 @@
 
 // Helper for tests that run the nbvgrasp executable.
 
+#include <sys/wait.h>
 #include <array>
 #include <cstdio>
 #include <string>
-#include <sys/wait.h>
 
 namespace nbvgrasp::test {
 

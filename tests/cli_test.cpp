@@ -34,7 +34,8 @@ TEST(Cli, GlobalFlagsAreAcceptedAfterTheSubcommand) {
 TEST(Cli, MissingCatalogIsOneLineError) {
   const test::CommandResult r = test::run_cli("objects check --catalog /nonexistent/catalog.json");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find("nbvgrasp: error: /nonexistent/catalog.json"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("nbvgrasp: error: /nonexistent/catalog.json"), std::string::npos)
+      << r.output;
 }
 
 TEST(Cli, UnknownSubcommandFails) {

@@ -101,9 +101,7 @@ TEST(PoseText, ParseFormatRoundTrip) {
   EXPECT_LT(rotation_distance(T, U), 1e-9);
 }
 
-TEST(PoseText, RejectsNonUnitQuaternion) {
-  EXPECT_THROW(parse_pose("0,0,0,0,0,0,2"), InputError);
-}
+TEST(PoseText, RejectsNonUnitQuaternion) { EXPECT_THROW(parse_pose("0,0,0,0,0,0,2"), InputError); }
 
 TEST(PoseText, RejectsWrongCountAndNaN) {
   EXPECT_THROW(parse_pose("0,0,0,0,0,1"), InputError);
@@ -126,7 +124,8 @@ TEST(GridSpec, IndexingAtBorders) {
   const GridSpec g(Eigen::Vector3d(0.35, -0.15, -0.05), 0.3, 40);
   EXPECT_DOUBLE_EQ(g.voxel_size(), 0.0075);
   EXPECT_EQ(g.voxel_of(Eigen::Vector3d(0.35, -0.15, -0.05)), VoxelIndex(0, 0, 0));
-  EXPECT_EQ(g.voxel_of(Eigen::Vector3d(0.65 - 1e-9, 0.15 - 1e-9, 0.25 - 1e-9)), VoxelIndex(39, 39, 39));
+  EXPECT_EQ(g.voxel_of(Eigen::Vector3d(0.65 - 1e-9, 0.15 - 1e-9, 0.25 - 1e-9)),
+            VoxelIndex(39, 39, 39));
   // The max face belongs to the next (out-of-bounds) voxel: half-open voxels.
   EXPECT_FALSE(g.in_bounds(g.voxel_of(Eigen::Vector3d(0.65, 0.0, 0.1))));
   EXPECT_FALSE(g.in_bounds(g.voxel_of(Eigen::Vector3d(0.35 - 1e-9, 0.0, 0.1))));
@@ -193,7 +192,7 @@ TEST(Rng, NormalAndGammaMoments) {
   EXPECT_NEAR(mean, 1.0, 0.02);
   EXPECT_NEAR(std::sqrt(var), 2.0, 0.02);
   const double gm = g / n, gv = g2 / n - gm * gm;
-  EXPECT_NEAR(gm, 1.0, 1e-3);                      // k * theta
+  EXPECT_NEAR(gm, 1.0, 1e-3);                                   // k * theta
   EXPECT_NEAR(std::sqrt(gv), std::sqrt(1000.0) * 0.001, 1e-3);  // sqrt(k) * theta
 }
 
@@ -260,9 +259,10 @@ TEST(MeshIo, PlyRoundTrip) {
 
 TEST(MeshIo, AsciiPlyAndObj) {
   const std::string ply = temp_path("tri.ply");
-  std::ofstream(ply) << "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
-                        "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                        "end_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+  std::ofstream(ply)
+      << "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+         "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+         "end_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
   EXPECT_EQ(read_ply(ply).faces.size(), 2u);
   const std::string obj = temp_path("tri.obj");
   std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n";
@@ -271,9 +271,10 @@ TEST(MeshIo, AsciiPlyAndObj) {
 
 TEST(MeshIo, BadFilesNameTheFile) {
   const std::string bad = temp_path("bad.ply");
-  std::ofstream(bad) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                        "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                        "end_header\n0 0 0\n1 0 0\n";
+  std::ofstream(bad)
+      << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+         "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+         "end_header\n0 0 0\n1 0 0\n";
   try {
     read_ply(bad);
     FAIL() << "truncated PLY accepted";
@@ -285,7 +286,8 @@ TEST(MeshIo, BadFilesNameTheFile) {
   std::ofstream(idx) << "v 0 0 0\nv 1 0 0\nf 1 2 9\n";
   EXPECT_THROW(read_obj(idx), InputError);
   const std::string huge = temp_path("huge.ply");
-  std::ofstream(huge) << "ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\nend_header\n";
+  std::ofstream(huge)
+      << "ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\nend_header\n";
   EXPECT_THROW(read_ply(huge), InputError);
 }
 
@@ -298,7 +300,8 @@ TEST(Npy, RoundTripKeepsShapeAndValues) {
   EXPECT_EQ(read_npy<float>(path, &shape), data);
   EXPECT_EQ(shape, (std::vector<std::size_t>{2, 3, 4}));
   std::ifstream in(path, std::ios::binary | std::ios::ate);
-  EXPECT_EQ(static_cast<std::size_t>(in.tellg()) % 64, (data.size() * 4) % 64);  // header padded to 64
+  EXPECT_EQ(static_cast<std::size_t>(in.tellg()) % 64,
+            (data.size() * 4) % 64);  // header padded to 64
 }
 
 // --- config ---------------------------------------------------------------------------------
@@ -401,7 +404,8 @@ TEST_F(CommittedCatalog, LoadsAboutTwentyObjects) {
 
 TEST_F(CommittedCatalog, EveryObjectPassesTheCheck) {
   const ObjectCatalog catalog = ObjectCatalog::load(path_);
-  for (const auto& r : check_catalog(catalog)) EXPECT_TRUE(r.ok) << r.id << ": " << r.file << ": " << r.problem;
+  for (const auto& r : check_catalog(catalog))
+    EXPECT_TRUE(r.ok) << r.id << ": " << r.file << ": " << r.problem;
 }
 
 TEST_F(CommittedCatalog, CollisionMeshesAreSmallAndCentred) {
@@ -410,7 +414,8 @@ TEST_F(CommittedCatalog, CollisionMeshesAreSmallAndCentred) {
     const TriangleMesh& m = catalog.collision_mesh(id);
     EXPECT_LE(m.faces.size(), 1500u) << id;
     // Re-centred on the centre of mass: the render mesh's COM is the origin.
-    const MassProperties mp = compute_mass_properties(catalog.render_mesh(id), catalog.get(id).mass);
+    const MassProperties mp =
+        compute_mass_properties(catalog.render_mesh(id), catalog.get(id).mass);
     EXPECT_LT(mp.com.norm(), 1e-6) << id;
   }
 }
@@ -479,7 +484,8 @@ TEST(HemisphereView, InitialViewIsOnTheRobotSideLookingAtTheCentre) {
 }
 
 TEST(HemisphereView, TopViewLooksStraightDown) {
-  const Pose T = hemisphere_view(Eigen::Vector3d(0.5, 0, 0.1), 0.45, deg_to_rad(180), deg_to_rad(90));
+  const Pose T =
+      hemisphere_view(Eigen::Vector3d(0.5, 0, 0.1), 0.45, deg_to_rad(180), deg_to_rad(90));
   EXPECT_TRUE(is_valid_pose(T));
   EXPECT_NEAR(T.linear().col(2).z(), -1.0, 1e-9);
   EXPECT_NEAR(T.translation().z(), 0.55, 1e-9);

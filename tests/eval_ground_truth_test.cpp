@@ -217,9 +217,9 @@ TEST(GroundTruth, SameResultOnOneThreadAndOnMany) {
   std::vector<PosedMesh> objects;
   const std::vector<std::string> ids = {"025_mug", "005_tomato_soup_can", "013_apple"};
   for (std::size_t i = 0; i < ids.size(); ++i)
-    objects.push_back({&catalog.render_mesh(ids[i]),
-                       some_rotation(Eigen::Vector3d(0.45 + 0.06 * static_cast<double>(i), 0.0,
-                                                     0.06))});
+    objects.push_back(
+        {&catalog.render_mesh(ids[i]),
+         some_rotation(Eigen::Vector3d(0.45 + 0.06 * static_cast<double>(i), 0.0, 0.06))});
   const GridSpec grid = grid_around(Eigen::Vector3d(0.5, 0, 0.1), 40);
   const auto compute = [&](std::size_t threads) {
     const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);

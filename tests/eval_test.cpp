@@ -79,7 +79,8 @@ TEST(PrepareObjects, CubeGetsAnalyticInertiaAndIsCentred) {
 TEST(PrepareObjects, UnreadableMeshIsSkippedNotWritten) {
   const auto raw = temp_dir("raw_bad");
   std::ofstream(raw / "broken.obj") << "this is not a mesh\n";
-  RawObject o{"broken", "broken", (raw / "broken.obj").string(), 0.1, Eigen::Vector3d::Zero(), "test"};
+  RawObject o{"broken", "broken", (raw / "broken.obj").string(), 0.1, Eigen::Vector3d::Zero(),
+              "test"};
   const auto out = temp_dir("prepared_bad");
   const PrepareReport report = prepare_objects({o}, out.string(), {});
   EXPECT_TRUE(report.prepared.empty());

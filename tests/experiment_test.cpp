@@ -25,9 +25,9 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/core/rng.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/experiment/experiment.hpp"
 #include "nbvgrasp/loop/trial.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/report.hpp"
 
@@ -43,8 +43,8 @@ using json = nlohmann::json;
 const std::string kData = NBVGRASP_TEST_DATA_DIR;
 
 fs::path scratch_dir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("nbvgrasp_experiment_test_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path dir = fs::temp_directory_path() /
+                       ("nbvgrasp_experiment_test_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -100,8 +100,8 @@ TEST(ExperimentSpec, ExpansionOrderIsPolicySweepsSceneSeed) {
       for (const std::string t : {"1", "5"})
         for (const std::string s : {"simple_three", "occluded_soup_can"})
           for (const std::string seed : {"3", "4"})
-            expected.push_back("policy=" + p + "|planner.alpha=" + a + "|grasp.stability_window=" + t +
-                               "|scene=" + s + "|seed=" + seed);
+            expected.push_back("policy=" + p + "|planner.alpha=" + a +
+                               "|grasp.stability_window=" + t + "|scene=" + s + "|seed=" + seed);
   for (std::size_t i = 0; i < ex.trials.size(); ++i) {
     EXPECT_EQ(ex.trials[i].key, expected[i]);
     EXPECT_EQ(ex.trials[i].index, i);
@@ -156,7 +156,8 @@ sweeps:
 
 TEST(ExperimentSpec, KeyValuesDoNotDependOnHowTheSpecWritesThem) {
   const auto key_of = [](const std::string& value) {
-    return expand_experiment(parse("experiment: k\npolicies: [semantic]\nscenes: {files: [scenes/simple_three.json]}\n"
+    return expand_experiment(parse("experiment: k\npolicies: [semantic]\nscenes: {files: "
+                                   "[scenes/simple_three.json]}\n"
                                    "trial_seeds: [0]\nsweeps: {planner.alpha: [" +
                                    value + "]}\n"),
                              catalog())
@@ -170,15 +171,18 @@ TEST(ExperimentSpec, KeyValuesDoNotDependOnHowTheSpecWritesThem) {
 
 TEST(ExperimentSpec, TrialSeedsDefaultToTheSceneSeed) {
   const ExpandedExperiment ex = expand_experiment(
-      parse("experiment: s\npolicies: [top]\nscenes: {files: [scenes/simple_three.json]}\n"), catalog());
+      parse("experiment: s\npolicies: [top]\nscenes: {files: [scenes/simple_three.json]}\n"),
+      catalog());
   ASSERT_EQ(ex.trials.size(), 1u);
   EXPECT_EQ(ex.trials[0].seed, ex.loaded_scenes[0].seed);
-  EXPECT_EQ(ex.trials[0].key, "policy=top|scene=simple_three|seed=" + std::to_string(ex.loaded_scenes[0].seed));
+  EXPECT_EQ(ex.trials[0].key,
+            "policy=top|scene=simple_three|seed=" + std::to_string(ex.loaded_scenes[0].seed));
 }
 
 TEST(ExperimentSpec, SeedRangesAreInclusive) {
   const ExperimentSpec spec = parse(
-      "experiment: s\npolicies: [top]\nscenes: {files: [scenes/simple_three.json]}\ntrial_seeds: {from: 5, to: 8}\n");
+      "experiment: s\npolicies: [top]\nscenes: {files: [scenes/simple_three.json]}\ntrial_seeds: "
+      "{from: 5, to: 8}\n");
   EXPECT_EQ(spec.trial_seeds, (std::vector<std::uint64_t>{5, 6, 7, 8}));
 }
 
@@ -196,13 +200,18 @@ TEST(ExperimentSpec, BadSpecsFailNamingTheField) {
        {"sweeps.planner.alpha[1]", "1.5"}},
       {"experiment: x\npolicies: [top]\n" + ok_scenes + "overrides: {planner.max_views: 0}\n",
        {"overrides.planner.max_views"}},
-      {"experiment: x\npolicies: [semantik]\n" + ok_scenes, {"policies[0]", "unknown policy 'semantik'"}},
-      {"experiment: x\nbackend: bullet\npolicies: [top]\n" + ok_scenes, {"backend", "unknown backend 'bullet'"}},
+      {"experiment: x\npolicies: [semantik]\n" + ok_scenes,
+       {"policies[0]", "unknown policy 'semantik'"}},
+      {"experiment: x\nbackend: bullet\npolicies: [top]\n" + ok_scenes,
+       {"backend", "unknown backend 'bullet'"}},
       {"experiment: x\npolicies: []\n" + ok_scenes, {"policies", "non-empty"}},
       {"experiment: x\npolicies: [top]\n", {"scenes", "missing"}},
-      {"experiment: x\npolicies: [top]\nscenes: {files: [scenes/nope.json]}\n", {"scenes.files[0]", "nope.json"}},
-      {"experiment: x\npolicies: [top]\n" + ok_scenes + "trial_seeds: {from: 4, to: 2}\n", {"trial_seeds", "below"}},
-      {"experiment: x\npolicies: [top]\n" + ok_scenes + "trial_seeds: [1, -2]\n", {"trial_seeds[1]", "-2"}},
+      {"experiment: x\npolicies: [top]\nscenes: {files: [scenes/nope.json]}\n",
+       {"scenes.files[0]", "nope.json"}},
+      {"experiment: x\npolicies: [top]\n" + ok_scenes + "trial_seeds: {from: 4, to: 2}\n",
+       {"trial_seeds", "below"}},
+      {"experiment: x\npolicies: [top]\n" + ok_scenes + "trial_seeds: [1, -2]\n",
+       {"trial_seeds[1]", "-2"}},
       {"experiment: x\npolicies: [top]\n" + ok_scenes + "sweeps: {planner.policy: [top]}\n",
        {"sweeps.planner.policy", "policies"}},
       {"experiment: x\npolicies: [top]\n" + ok_scenes + "sweep_mode: zip\n", {"sweep_mode", "zip"}},
@@ -217,7 +226,8 @@ TEST(ExperimentSpec, BadSpecsFailNamingTheField) {
       expand_experiment(parse(c.yaml), catalog());
       ADD_FAILURE() << "no error for:\n" << c.yaml;
     } catch (const InputError& e) {
-      for (const auto& s : c.expected) EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << e.what();
+      for (const auto& s : c.expected)
+        EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << e.what();
     }
   }
 }
@@ -233,7 +243,8 @@ TEST(ExperimentSpec, ShardParsingAndMembership) {
   for (const char* bad : {"0/2", "3/2", "a/b", "2", "1/0", "-1/2", "/2", "1/"})
     EXPECT_THROW(parse_shard(bad), InputError) << bad;
   EXPECT_EQ(fs::path(experiment_output_path("r", "e", parse_shard("1/1"))).filename(), "e.jsonl");
-  EXPECT_EQ(fs::path(experiment_output_path("r", "e", parse_shard("2/3"))).filename(), "e.shard-2-of-3.jsonl");
+  EXPECT_EQ(fs::path(experiment_output_path("r", "e", parse_shard("2/3"))).filename(),
+            "e.shard-2-of-3.jsonl");
 }
 
 // ---- runs ----
@@ -241,7 +252,9 @@ TEST(ExperimentSpec, ShardParsingAndMembership) {
 // The tiny experiment every run test uses: 3 policies x 2 shipped scenes, one seed, short trials.
 std::string tiny_spec_text() {
   return "experiment: tiny\n"
-         "base_config: " + kData + "/configs/paper.yaml\n"
+         "base_config: " +
+         kData +
+         "/configs/paper.yaml\n"
          "backend: ode\n"
          "overrides:\n"
          "  planner.max_views: 2\n"
@@ -249,7 +262,9 @@ std::string tiny_spec_text() {
          "  execution.hold_time: 0.2\n"
          "policies: [initial, top, random]\n"
          "scenes:\n"
-         "  files: [" + kData + "/scenes/simple_three.json, " + kData + "/scenes/occluded_soup_can.json]\n"
+         "  files: [" +
+         kData + "/scenes/simple_three.json, " + kData +
+         "/scenes/occluded_soup_can.json]\n"
          "trial_seeds: [7]\n";
 }
 
@@ -276,7 +291,8 @@ std::map<std::string, std::string> records_by_key(const std::vector<fs::path>& f
     EXPECT_FALSE(rf.torn_tail) << f;
     for (const auto& line : rf.lines) {
       const std::string key = json::parse(line).at("key").get<std::string>();
-      EXPECT_TRUE(out.emplace(key, without_timing(line)).second) << "duplicate key " << key << " in " << f;
+      EXPECT_TRUE(out.emplace(key, without_timing(line)).second)
+          << "duplicate key " << key << " in " << f;
     }
   }
   return out;
@@ -421,7 +437,8 @@ TEST(ExperimentRun, TwoJobsRunTheTrialsInTwoWorkerProcesses) {
   ASSERT_EQ(run_experiment(tiny_spec(), catalog(), panda(), o).run, 6u);
   std::set<std::string> pids;
   for (const auto& e : fs::directory_iterator(dir))
-    if (e.path().filename().string().rfind("pid-", 0) == 0) pids.insert(e.path().filename().string());
+    if (e.path().filename().string().rfind("pid-", 0) == 0)
+      pids.insert(e.path().filename().string());
   EXPECT_EQ(pids.size(), 2u);
   EXPECT_FALSE(pids.count("pid-" + std::to_string(::getpid())));
   EXPECT_EQ(records_by_key({dir / "out" / "tiny.jsonl"}), reference());
@@ -460,7 +477,9 @@ TEST(ExperimentRun, WorkerThatDiesLeavesAnErrorRecordAndTheRunGoesOn) {
 TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerialOnSimbody) {
   const ExperimentSpec spec = parse(
       "experiment: tiny_simbody\n"
-      "base_config: " + kData + "/configs/paper.yaml\n"
+      "base_config: " +
+      kData +
+      "/configs/paper.yaml\n"
       "backend: simbody\n"
       "overrides:\n"
       "  planner.max_views: 1\n"
@@ -468,7 +487,9 @@ TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerialOnSimbody) {
       "  execution.hold_time: 0.2\n"
       "policies: [initial]\n"
       "scenes:\n"
-      "  files: [" + kData + "/scenes/simple_three.json]\n"
+      "  files: [" +
+      kData +
+      "/scenes/simple_three.json]\n"
       "trial_seeds: [7, 8]\n");
   std::map<std::string, std::string> by_jobs[2];
   for (int jobs = 1; jobs <= 2; ++jobs) {
@@ -487,9 +508,9 @@ TEST(ExperimentRun, TwoJobsGiveTheSameRecordsAsSerialOnSimbody) {
   EXPECT_EQ(by_jobs[0], by_jobs[1]);
 }
 
-// A blow-up (an absurd force) in one trial and a NaN state in another: both end as physics-error with
-// what happened in the record, and the experiment goes on; the other trials are exactly the reference
-// ones.
+// A blow-up (an absurd force) in one trial and a NaN state in another: both end as physics-error
+// with what happened in the record, and the experiment goes on; the other trials are exactly the
+// reference ones.
 TEST(ExperimentRun, InjectedPhysicsFaultsEndTheirTrialsAndTheRunGoesOn) {
   const ExpandedExperiment ex = expand_experiment(tiny_spec(), catalog());
   ASSERT_GE(ex.trials.size(), 3u);
@@ -505,7 +526,8 @@ TEST(ExperimentRun, InjectedPhysicsFaultsEndTheirTrialsAndTheRunGoesOn) {
   o.out_dir = dir.string();
   o.after_settle = [&](const std::string& key, PhysicsBackend& b) {
     if (key == nan_key) b.inject_nan_velocity(0);
-    if (key == force_key) b.apply_object_wrench(0, Eigen::Vector3d(0, 0, 1e9), Eigen::Vector3d::Zero());
+    if (key == force_key)
+      b.apply_object_wrench(0, Eigen::Vector3d(0, 0, 1e9), Eigen::Vector3d::Zero());
   };
   const ExperimentSummary s = run_experiment(tiny_spec(), catalog(), panda(), o);
   EXPECT_EQ(s.run, ex.trials.size());
@@ -546,7 +568,9 @@ TEST(ExperimentRun, TwoShardsMergedEqualTheFullRun) {
 TEST(ExperimentRun, RunThatGeneratesItsScenesEqualsRunThatLoadsThem) {
   const ExperimentSpec spec = parse(
       "experiment: gen\n"
-      "base_config: " + kData + "/configs/paper.yaml\n"
+      "base_config: " +
+      kData +
+      "/configs/paper.yaml\n"
       "backend: ode\n"
       "overrides:\n"
       "  planner.max_views: 1\n"
@@ -635,8 +659,8 @@ TEST(ExperimentCli, KilledRunResumesWithoutLossOrDuplicates) {
     const std::size_t before = complete_lines(file);
     if (before + 1 >= 6) break;  // too close to the end to kill within a trial
     const fs::path log = dir / ("log" + std::to_string(round) + ".txt");
-    const pid_t pid =
-        spawn_cli({"experiment", "--config", spec.string(), "--out", out.string(), "--jobs", "2"}, log);
+    const pid_t pid = spawn_cli(
+        {"experiment", "--config", spec.string(), "--out", out.string(), "--jobs", "2"}, log);
     const auto start = std::chrono::steady_clock::now();
     if (!wait_for_lines(pid, file, before + 1)) break;  // it finished first
     // Within half the time the first record took, so that the kill lands while trials are running.
@@ -653,8 +677,8 @@ TEST(ExperimentCli, KilledRunResumesWithoutLossOrDuplicates) {
   ASSERT_GE(kills, 1) << "no run was killed";
   ASSERT_LT(complete_lines(file), 6u);
 
-  const test::CommandResult r =
-      test::run_cli("experiment --config " + spec.string() + " --out " + out.string() + " --jobs 2");
+  const test::CommandResult r = test::run_cli("experiment --config " + spec.string() + " --out " +
+                                              out.string() + " --jobs 2");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(records_by_key({file}), reference());
 }
@@ -689,8 +713,8 @@ TEST(ExperimentCli, BadSpecFailsBeforeAnyTrialWithTheKeyInTheMessage) {
   const fs::path dir = scratch_dir("badspec");
   const fs::path spec = dir / "bad.yaml";
   write_file(spec, tiny_spec_text() + "sweeps:\n  planner.alpha: [0.5, 2.0]\n");
-  const test::CommandResult r =
-      test::run_cli("experiment --config " + spec.string() + " --out " + (dir / "results").string());
+  const test::CommandResult r = test::run_cli("experiment --config " + spec.string() + " --out " +
+                                              (dir / "results").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("sweeps.planner.alpha[1]"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "results" / "tiny.jsonl"));
@@ -711,9 +735,9 @@ TEST(ExperimentCli, ListPrintsTheKeysOfTheShard) {
 // ---- report ----
 
 // A hand-made record with the fields the report reads.
-std::string record(const std::string& key, const std::string& policy, const std::string& outcome, int views,
-                   double search_time, const std::string& type = "", const std::string& sweep = "{}",
-                   const std::string& experiment = "hand") {
+std::string record(const std::string& key, const std::string& policy, const std::string& outcome,
+                   int views, double search_time, const std::string& type = "",
+                   const std::string& sweep = "{}", const std::string& experiment = "hand") {
   json j;
   j["experiment"] = experiment;
   j["key"] = key;
@@ -734,9 +758,11 @@ std::string record(const std::string& key, const std::string& policy, const std:
 
 fs::path handmade(const fs::path& dir) {
   const fs::path p = dir / "hand.jsonl";
-  write_file(p, record("a1", "random", "success", 2, 1.0) + "\n" + record("a2", "random", "success", 4, 2.0) + "\n" +
-                    record("a3", "random", "success", 6, 3.0) + "\n" + record("a4", "random", "abort", 15, 10.0) +
-                    "\n" + record("a5", "random", "grasp-failure", 3, 4.0, "slipped") + "\n" +
+  write_file(p, record("a1", "random", "success", 2, 1.0) + "\n" +
+                    record("a2", "random", "success", 4, 2.0) + "\n" +
+                    record("a3", "random", "success", 6, 3.0) + "\n" +
+                    record("a4", "random", "abort", 15, 10.0) + "\n" +
+                    record("a5", "random", "grasp-failure", 3, 4.0, "slipped") + "\n" +
                     record("a6", "random", "physics-error", 5, 5.0, "physics-error") + "\n" +
                     record("b1", "top", "grasp-failure", 1, 9.0, "missed") + "\n" +
                     record("b2", "top", "success", 1, 11.0) + "\n");
@@ -770,8 +796,12 @@ TEST(Report, RatesAndMeansOfHandmadeRecords) {
   EXPECT_DOUBLE_EQ(top.search_time.mean, 10.0);
   EXPECT_NEAR(top.search_time.std, std::sqrt(2.0), 1e-12);
   const std::string md = report_markdown(r);
-  EXPECT_NE(md.find("| random | 50.0 | 16.7 | 16.7 | 16.7 | 5.83 ± 4.71 | 4.17 ± "), std::string::npos) << md;
-  EXPECT_NE(md.find("| top | 50.0 | 0.0 | 50.0 | 0.0 | 1.00 ± 0.00 | 10.00 ± 1.41 | 2 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| random | 50.0 | 16.7 | 16.7 | 16.7 | 5.83 ± 4.71 | 4.17 ± "),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| top | 50.0 | 0.0 | 50.0 | 0.0 | 1.00 ± 0.00 | 10.00 ± 1.41 | 2 |"),
+            std::string::npos)
+      << md;
   const std::string csv = report_csv(r);
   EXPECT_NE(csv.find("hand,ode,random,6,3,1,1,1,0,50,"), std::string::npos) << csv;
 }
@@ -870,11 +900,12 @@ TEST(Report, RecordWithoutRequiredFieldNamesFileLineAndField) {
 
 TEST(Report, SweepValuesAreSeparateRowsInNumericOrder) {
   const fs::path dir = scratch_dir("report_sweep");
-  write_file(dir / "s.jsonl", record("x1", "semantic", "success", 3, 1.0, "", R"({"planner.alpha": "1"})") + "\n" +
-                                  record("x2", "semantic", "abort", 15, 1.0, "", R"({"planner.alpha": "0.5"})") +
-                                  "\n" + record("x3", "semantic", "success", 5, 1.0, "", R"({"planner.alpha": "0"})") +
-                                  "\n" +
-                                  record("x4", "semantic", "success", 7, 1.0, "", R"({"planner.alpha": "0.5"})") + "\n");
+  write_file(
+      dir / "s.jsonl",
+      record("x1", "semantic", "success", 3, 1.0, "", R"({"planner.alpha": "1"})") + "\n" +
+          record("x2", "semantic", "abort", 15, 1.0, "", R"({"planner.alpha": "0.5"})") + "\n" +
+          record("x3", "semantic", "success", 5, 1.0, "", R"({"planner.alpha": "0"})") + "\n" +
+          record("x4", "semantic", "success", 7, 1.0, "", R"({"planner.alpha": "0.5"})") + "\n");
   const Report r = build_report({(dir / "s.jsonl").string()});
   ASSERT_EQ(r.groups.size(), 3u);
   EXPECT_EQ(r.groups[0].sweep[0].second, "0");
@@ -904,7 +935,8 @@ TEST(Report, PlotsStayBoundedForManyGroupsAndLongNames) {
   std::string lines;
   const std::string long_name(5000, 'p');
   for (int i = 0; i < 500; ++i)
-    lines += record("k" + std::to_string(i), long_name + std::to_string(i), "success", 1, 1.0) + "\n";
+    lines +=
+        record("k" + std::to_string(i), long_name + std::to_string(i), "success", 1, 1.0) + "\n";
   write_file(dir / "big.jsonl", lines);
   const Report r = build_report({(dir / "big.jsonl").string()});
   ASSERT_EQ(r.groups.size(), 500u);
@@ -923,10 +955,12 @@ TEST(Report, CoverageCurveCarriesFinishedTrialsForward) {
   const fs::path dir = scratch_dir("report_coverage");
   auto with_coverage = [](const std::string& key, std::vector<double> cov) {
     json j = json::parse(record(key, "semantic", "success", static_cast<int>(cov.size()), 1.0));
-    for (double c : cov) j["view_records"].push_back({{"view", 1}, {"metrics", {{"target_coverage", c}}}});
+    for (double c : cov)
+      j["view_records"].push_back({{"view", 1}, {"metrics", {{"target_coverage", c}}}});
     return j.dump();
   };
-  write_file(dir / "c.jsonl", with_coverage("c1", {0.2, 0.6}) + "\n" + with_coverage("c2", {0.4, 0.5, 0.9}) + "\n");
+  write_file(dir / "c.jsonl",
+             with_coverage("c1", {0.2, 0.6}) + "\n" + with_coverage("c2", {0.4, 0.5, 0.9}) + "\n");
   const Report r = build_report({(dir / "c.jsonl").string()});
   ASSERT_EQ(r.groups.size(), 1u);
   ASSERT_EQ(r.groups[0].coverage.size(), 3u);
@@ -939,7 +973,8 @@ TEST(Report, CoverageCurveCarriesFinishedTrialsForward) {
 
 TEST(Report, CliPrintsTheMarkdownTable) {
   const fs::path dir = scratch_dir("report_cli");
-  const test::CommandResult r = test::run_cli("report " + handmade(dir).string() + " --out " + (dir / "o").string());
+  const test::CommandResult r =
+      test::run_cli("report " + handmade(dir).string() + " --out " + (dir / "o").string());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("| top | 50.0 |"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(dir / "o" / "report.md"));

@@ -4,9 +4,9 @@
 // (INSTANTIATE_TEST_SUITE_P at the bottom).
 //
 // Conventions of the cases: friction mu = physics.friction = 1 between pads and objects; "F" is the
-// gripper's force per finger (GripperCommand::max_force, execution.grasp_force); a parallel-jaw grasp
-// at an object's equator holds it while 2 mu F >= m (g + a_lift), so F* = m (g + a_lift) / (2 mu);
-// a_lift is the executor's peak lift acceleration (cosine profile: pi^2 v^2 / (2 L)).
+// gripper's force per finger (GripperCommand::max_force, execution.grasp_force); a parallel-jaw
+// grasp at an object's equator holds it while 2 mu F >= m (g + a_lift), so F* = m (g + a_lift) / (2
+// mu); a_lift is the executor's peak lift acceleration (cosine profile: pi^2 v^2 / (2 L)).
 
 #include <gtest/gtest.h>
 
@@ -36,9 +36,8 @@ constexpr double kSphereRadius = 0.03;
 constexpr double kCylinderRadius = 0.03;
 constexpr double kCylinderHeight = 0.06;
 
-void add_solid(ObjectCatalog* catalog, const std::string& id, const TriangleMesh& mesh,
-               double mass, const Eigen::Vector3d& inertia, const Eigen::Vector3d& half_extent,
-               double volume) {
+void add_solid(ObjectCatalog* catalog, const std::string& id, const TriangleMesh& mesh, double mass,
+               const Eigen::Vector3d& inertia, const Eigen::Vector3d& half_extent, double volume) {
   ObjectInfo info;
   info.id = id;
   info.class_name = id;
@@ -60,8 +59,7 @@ void add_sphere(ObjectCatalog* catalog, const std::string& id, double r, double 
             Eigen::Vector3d::Constant(r), 4.0 / 3.0 * M_PI * r * r * r);
 }
 
-void add_cylinder(ObjectCatalog* catalog, const std::string& id, double r, double h,
-                  double mass) {
+void add_cylinder(ObjectCatalog* catalog, const std::string& id, double r, double h, double mass) {
   const double ixx = mass * (3 * r * r + h * h) / 12.0, izz = 0.5 * mass * r * r;
   add_solid(catalog, id, test::make_cylinder(r, h), mass, Eigen::Vector3d(ixx, ixx, izz),
             Eigen::Vector3d(r, r, 0.5 * h), M_PI * r * r * h);
@@ -211,8 +209,7 @@ TEST_P(GraspPhysicsTest, SqueezeOfASphereAtItsEquatorGivesTheCommandedNormalForc
   // so the normal force is F there too and the opening the diameter less the penetration.
   const sim::Scene scene =
       test::one_object_scene("sphere30", test::make_pose({0.5, 0.0, kSphereRadius}));
-  const Squeeze s =
-      squeeze(scene, top_grasp({0.5, 0.0, kSphereRadius}, {0, 1, 0}), 0.08, 10.0);
+  const Squeeze s = squeeze(scene, top_grasp({0.5, 0.0, kSphereRadius}, {0, 1, 0}), 0.08, 10.0);
   EXPECT_NEAR(s.left_force, 10.0, 0.5);
   EXPECT_NEAR(s.right_force, 10.0, 0.5);
   EXPECT_LT(0.5 * (2 * kSphereRadius - s.width), 1e-3);
@@ -330,11 +327,11 @@ TEST_P(GraspPhysicsTest, DISABLED_EveryCatalogObjectRestsOnTheTableWithoutDriftF
 
 TEST_P(GraspPhysicsTest, YcbObjectsAreHeldByATopGraspAcrossTheirNarrowAxis) {
   // Upright on the table; top grasp through the centre of mass across the narrower horizontal axis
-  // of the box (at most 7.5 cm), pads at mid-height, or as low as the palm allows (its face is 3.7 cm
-  // above the TCP: at most 3 cm below the top), never lower than 2 mm above the table. 10 N per
+  // of the box (at most 7.5 cm), pads at mid-height, or as low as the palm allows (its face is 3.7
+  // cm above the TCP: at most 3 cm below the top), never lower than 2 mm above the table. 10 N per
   // finger (execution.grasp_force) holds each of these with mu = 1: the heaviest, the bleach
   // bottle (1.13 kg), needs F* = 5.8 N.
-  const char* ids[] = {"003_cracker_box",   "004_sugar_box",       "005_tomato_soup_can",
+  const char* ids[] = {"003_cracker_box",    "004_sugar_box",       "005_tomato_soup_can",
                        "006_mustard_bottle", "010_potted_meat_can", "013_apple",
                        "014_lemon",          "017_orange",          "021_bleach_cleanser",
                        "040_large_marker",   "055_baseball",        "056_tennis_ball",
@@ -351,8 +348,8 @@ TEST_P(GraspPhysicsTest, YcbObjectsAreHeldByATopGraspAcrossTheirNarrowAxis) {
     const double bottom = z0 + lo.z(), top = z0 + hi.z();
     const double tcp_z = std::max({0.5 * (bottom + top), top - 0.03, edge + 0.002});
     const sim::Scene scene = test::one_object_scene(id, test::make_pose({0.5, 0.0, z0}));
-    const Pose T = top_grasp({0.5, 0.0, tcp_z}, narrow_x ? Eigen::Vector3d(1, 0, 0)
-                                                         : Eigen::Vector3d(0, 1, 0));
+    const Pose T = top_grasp({0.5, 0.0, tcp_z},
+                             narrow_x ? Eigen::Vector3d(1, 0, 0) : Eigen::Vector3d(0, 1, 0));
     const auto out = execute(scene, T, width, ExecutionConfig().grasp_force);
     EXPECT_EQ(out.type, GraspOutcomeType::kSuccess) << out.message;
     EXPECT_GT(out.evidence.target_lift, 0.09);

@@ -725,7 +725,7 @@ TEST(StabilityWindowQualityRule, MeanQualityMustExceedTheThreshold) {
   w.update({grasp_at(kA, 0.8)});
   EXPECT_FALSE(w.update({grasp_at(kA, 0.85)}));  // mean 0.825
   EXPECT_EQ(w.support(), 2);
-  EXPECT_TRUE(w.update({grasp_at(kA, 0.95)}));   // mean of the last two: 0.9
+  EXPECT_TRUE(w.update({grasp_at(kA, 0.95)}));  // mean of the last two: 0.9
 }
 
 TEST(StabilityWindowQualityRule, ComesFromTheConfigAndUnknownRulesThrow) {

@@ -1,5 +1,5 @@
-// The closed loop's robot-independent parts: ViewMotion on the kinematic model, ActiveGraspPlanner's
-// tick rules (budget, single view, exclusion near earlier ticks, min gain).
+// The closed loop's robot-independent parts: ViewMotion on the kinematic model,
+// ActiveGraspPlanner's tick rules (budget, single view, exclusion near earlier ticks, min gain).
 
 #include <gtest/gtest.h>
 
@@ -42,8 +42,8 @@ const Start& start() {
   return s;
 }
 
-// Integrates the commanded joint velocities on the kinematic model (a perfect velocity-controlled arm)
-// until the motion holds or `max_time` passes; returns the time taken.
+// Integrates the commanded joint velocities on the kinematic model (a perfect velocity-controlled
+// arm) until the motion holds or `max_time` passes; returns the time taken.
 double drive(ViewMotion& motion, robot::Joints& q, double dt, double max_time) {
   double t = 0.0;
   while (t < max_time) {
@@ -135,8 +135,10 @@ TEST(ActiveGraspPlanner, NeverTargetsACandidateNearAnEarlierTick) {
   std::vector<Pose> ticks;
   for (int k = 0; k < 6; ++k) {
     // The camera "arrives" at each target before the next tick.
-    const Pose here = ticks.empty() ? start().initial.T_world_camera
-                                    : start().candidates[static_cast<std::size_t>(planner.target())].T_world_camera;
+    const Pose here =
+        ticks.empty()
+            ? start().initial.T_world_camera
+            : start().candidates[static_cast<std::size_t>(planner.target())].T_world_camera;
     ticks.push_back(here);
     const TickResult t = planner.tick(here);
     if (t.decision != TickResult::Decision::kMove) break;

@@ -1,5 +1,5 @@
-// The ODE backend's object-table collider against ODE's own dCollideTrimeshPlane: the same contacts,
-// bit for bit, for YCB collision meshes in random poses around the table plane.
+// The ODE backend's object-table collider against ODE's own dCollideTrimeshPlane: the same
+// contacts, bit for bit, for YCB collision meshes in random poses around the table plane.
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -34,8 +34,9 @@ TEST_P(OdeTableContacts, SameContactsAsOdeForRandomPoses) {
 
   dSpaceID space = dSimpleSpaceCreate(nullptr);
   dTriMeshDataID data = dGeomTriMeshDataCreate();
-  dGeomTriMeshDataBuildDouble(data, xyz.data(), 3 * sizeof(double), static_cast<int>(mesh.vertices.size()),
-                              corners.data(), static_cast<int>(corners.size()), 3 * sizeof(dTriIndex));
+  dGeomTriMeshDataBuildDouble(data, xyz.data(), 3 * sizeof(double),
+                              static_cast<int>(mesh.vertices.size()), corners.data(),
+                              static_cast<int>(corners.size()), 3 * sizeof(dTriIndex));
   dGeomID trimesh = dCreateTriMesh(space, data, nullptr, nullptr, nullptr);
   dGeomID plane = dCreatePlane(space, 0, 0, 1, 0);
   std::mt19937 rng(7);
@@ -53,7 +54,8 @@ TEST_P(OdeTableContacts, SameContactsAsOdeForRandomPoses) {
       std::memset(expected.data(), 0, expected.size() * sizeof(dContactGeom));
       std::memset(actual.data(), 0, actual.size() * sizeof(dContactGeom));
       const int n = dCollide(trimesh, plane, max_contacts, expected.data(), sizeof(dContactGeom));
-      const int m = table_mesh.collide(trimesh, plane, max_contacts, actual.data(), sizeof(dContactGeom));
+      const int m =
+          table_mesh.collide(trimesh, plane, max_contacts, actual.data(), sizeof(dContactGeom));
       ASSERT_EQ(m, n) << "pose " << trial << ", max " << max_contacts;
       for (int i = 0; i < n; ++i) {
         for (int a = 0; a < 3; ++a) {

@@ -26,7 +26,8 @@ TEST(OracleGrasps, BoxAloneGetsAntipodalTopGraspsAcrossItsFaces) {
   // Closing across two opposite faces: along the box's rotated x or y axis.
   const Eigen::Vector3d x(std::cos(0.3), std::sin(0.3), 0), y(-std::sin(0.3), std::cos(0.3), 0);
   EXPECT_GT(std::max(std::abs(best.closing().dot(x)), std::abs(best.closing().dot(y))), 0.99);
-  for (std::size_t i = 1; i < grasps.size(); ++i) EXPECT_LE(grasps[i].quality, grasps[i - 1].quality);
+  for (std::size_t i = 1; i < grasps.size(); ++i)
+    EXPECT_LE(grasps[i].quality, grasps[i - 1].quality);
   // The same seed gives the same grasps.
   const auto again = sim::sample_oracle_grasps(s, catalog);
   ASSERT_EQ(again.size(), grasps.size());
@@ -64,7 +65,8 @@ TEST(OracleGrasps, TheBestOracleGraspOfACanHoldsItOnBothEngines) {
   ASSERT_FALSE(grasps.empty());
   sim::CompareOptions o;
   const sim::GraspComparison c = sim::compare_grasp(s, catalog, model, Config(), grasps.front(), o);
-  for (const auto& r : c.runs) EXPECT_TRUE(r.outcome.success()) << r.backend << ": " << r.outcome.message;
+  for (const auto& r : c.runs)
+    EXPECT_TRUE(r.outcome.success()) << r.backend << ": " << r.outcome.message;
 }
 
 }  // namespace

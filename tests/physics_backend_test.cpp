@@ -159,8 +159,8 @@ TEST_P(PhysicsBackendTest, AnAwakeObjectWakesTheSleepingOneItHits) {
   if (!b->capabilities().sleeping) GTEST_SKIP() << "engine has no sleeping bodies";
   b->step(0.5);
   const Pose a0 = b->object_pose(0);
-  // The second box, moved (and so woken) against the first one's side with 5 mm overlap: the contact
-  // must push the sleeping box too.
+  // The second box, moved (and so woken) against the first one's side with 5 mm overlap: the
+  // contact must push the sleeping box too.
   b->set_object_pose(1, test::make_pose({0.545, 0.0, 0.0251}));
   b->step(0.3);
   EXPECT_LT(b->object_pose(0).translation().x(), a0.translation().x() - 1e-3);
@@ -545,11 +545,11 @@ TEST_P(SceneGenerationTest, SameSeedGivesTheIdenticalScene) {
   EXPECT_NE(sim::scene_to_json(a.scene), sim::scene_to_json(c.scene));
 }
 
-// ODE only: experiments always settle their scenes with ODE (SceneGeneratorOptions::backend) so both
-// engines run the same saved scenes; settling piles with Simbody takes minutes per scene on 2 cores,
-// far beyond the test budget. Simbody's settling itself is covered by the resting-object tests above.
-INSTANTIATE_TEST_SUITE_P(Engines, SceneGenerationTest,
-                         ::testing::Values(std::string("ode")),
+// ODE only: experiments always settle their scenes with ODE (SceneGeneratorOptions::backend) so
+// both engines run the same saved scenes; settling piles with Simbody takes minutes per scene on 2
+// cores, far beyond the test budget. Simbody's settling itself is covered by the resting-object
+// tests above.
+INSTANTIATE_TEST_SUITE_P(Engines, SceneGenerationTest, ::testing::Values(std::string("ode")),
                          [](const ::testing::TestParamInfo<std::string>& info) {
                            return info.param;
                          });

@@ -51,7 +51,8 @@ const test::RenderedSequence& sequence() {
 }
 
 // Writes the rendered frames as a recording (every other frame a tick, the last one a tick).
-std::string write_recording(const Config& config, const std::vector<planning::ViewCandidate>& candidates) {
+std::string write_recording(const Config& config,
+                            const std::vector<planning::ViewCandidate>& candidates) {
   const std::string dir = temp_dir("rec");
   replay::RecordingWriter writer(dir);
   replay::RecordingMeta meta;
@@ -62,7 +63,8 @@ std::string write_recording(const Config& config, const std::vector<planning::Vi
   meta.seed = 7;
   writer.write_meta(meta, config);
   for (std::size_t i = 0; i < sequence().frames.size(); ++i)
-    writer.write_frame(static_cast<int>(i), sequence().frames[i].observation, sequence().frames[i].detections,
+    writer.write_frame(static_cast<int>(i), sequence().frames[i].observation,
+                       sequence().frames[i].detections,
                        i % 2 == 0 || i + 1 == sequence().frames.size());
   return dir;
 }
@@ -79,7 +81,8 @@ TEST(ReplayRecording, WriterAndReaderRoundTripBitExact) {
   ASSERT_EQ(seq.meta.candidates.size(), candidates.size());
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     EXPECT_EQ(seq.meta.candidates[i].index, candidates[i].index);
-    EXPECT_TRUE(seq.meta.candidates[i].T_world_camera.matrix() == candidates[i].T_world_camera.matrix());
+    EXPECT_TRUE(seq.meta.candidates[i].T_world_camera.matrix() ==
+                candidates[i].T_world_camera.matrix());
   }
   EXPECT_EQ(to_yaml(load_config(seq.meta.config_path)), to_yaml(config));
   ASSERT_EQ(seq.frames.size(), sequence().frames.size());
@@ -89,7 +92,8 @@ TEST(ReplayRecording, WriterAndReaderRoundTripBitExact) {
     EXPECT_EQ(seq.frames[i].tick, i % 2 == 0 || i + 1 == seq.frames.size());
     EXPECT_TRUE(f.observation.depth.data == original.observation.depth.data) << "frame " << i;
     EXPECT_TRUE(f.observation.rgb.data == original.observation.rgb.data) << "frame " << i;
-    EXPECT_TRUE(f.observation.T_world_camera.matrix() == original.observation.T_world_camera.matrix());
+    EXPECT_TRUE(f.observation.T_world_camera.matrix() ==
+                original.observation.T_world_camera.matrix());
     ASSERT_EQ(f.detections.size(), original.detections.size());
     for (std::size_t k = 0; k < f.detections.size(); ++k) {
       EXPECT_EQ(f.detections[k].class_name, original.detections[k].class_name);
@@ -107,8 +111,8 @@ TEST(ReplayRecording, ReplayFromDiskEqualsPipelineInMemory) {
   const std::string dir = write_recording(config, candidates);
   const replay::Sequence seq = replay::load_sequence(dir);
 
-  replay::SessionSetup setup = replay::setup_for(seq, load_config(seq.meta.config_path), "", std::nullopt,
-                                                 NBVGRASP_TEST_DATA_DIR);
+  replay::SessionSetup setup = replay::setup_for(seq, load_config(seq.meta.config_path), "",
+                                                 std::nullopt, NBVGRASP_TEST_DATA_DIR);
   EXPECT_EQ(setup.seed, 7u);
   replay::Session memory(setup);
   std::string expected;
@@ -135,9 +139,11 @@ TEST(ReplayRecording, ReplayFromDiskEqualsPipelineInMemory) {
   ASSERT_TRUE(last.contains("policy"));
   // The "table" detection of frame 0 is not the target class: recorded, not fused.
   const auto first_line = nlohmann::json::parse(lines.front());
-  EXPECT_EQ(first_line["detections"]["given"].get<int>(), first_line["detections"]["target"].get<int>() + 1);
+  EXPECT_EQ(first_line["detections"]["given"].get<int>(),
+            first_line["detections"]["target"].get<int>() + 1);
   const std::string decision = last["policy"]["decision"];
-  EXPECT_TRUE(decision.rfind("move", 0) == 0 || decision.rfind("grasp", 0) == 0 || decision.rfind("abort", 0) == 0)
+  EXPECT_TRUE(decision.rfind("move", 0) == 0 || decision.rfind("grasp", 0) == 0 ||
+              decision.rfind("abort", 0) == 0)
       << decision;
   if (decision.rfind("move", 0) == 0) {
     EXPECT_FALSE(last["policy"]["next_view"].is_null());
@@ -148,8 +154,9 @@ TEST(ReplayRecording, ReplayFromDiskEqualsPipelineInMemory) {
   EXPECT_EQ(first_policy["decision"].get<std::string>().rfind("move", 0), 0u);
   ASSERT_EQ(first_policy["gains"].size(), candidates.size());
   EXPECT_TRUE(first_policy["gains"][0].is_number());
-  for (const char* f : {"replay.jsonl", "map_surface.ply", "map_points.ply", "map_tsdf.npy", "map_weight.npy",
-                        "semantic_voxels.ply", "semantic_labels.npy", "views.ply", "strip.png"})
+  for (const char* f :
+       {"replay.jsonl", "map_surface.ply", "map_points.ply", "map_tsdf.npy", "map_weight.npy",
+        "semantic_voxels.ply", "semantic_labels.npy", "views.ply", "strip.png"})
     EXPECT_TRUE(fs::exists(fs::path(options.out_dir) / f)) << f;
 }
 
@@ -158,8 +165,8 @@ std::string file_bytes(const std::string& path) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
-// The simulated trial drives loop::ActiveGraspPlanner frame by frame; a recording of the same frames
-// replays to the same maps (byte-identical .npy), the same decisions, targets x_d and gains.
+// The simulated trial drives loop::ActiveGraspPlanner frame by frame; a recording of the same
+// frames replays to the same maps (byte-identical .npy), the same decisions, targets x_d and gains.
 TEST(ReplayRecording, ReplayEqualsTheLoopPlannerOnTheSameFrames) {
   const Config config = test::small_config();
   const auto candidates = replay::sample_candidates(config, false, NBVGRASP_TEST_DATA_DIR);
@@ -181,13 +188,14 @@ TEST(ReplayRecording, ReplayEqualsTheLoopPlannerOnTheSameFrames) {
   planner.tsdf().write_npy(expected_maps + "/map");
   planner.semantic().write_npy(expected_maps + "/semantic");
 
-  const replay::SessionSetup setup = replay::setup_for(seq, load_config(seq.meta.config_path), "", std::nullopt,
-                                                       NBVGRASP_TEST_DATA_DIR);
+  const replay::SessionSetup setup = replay::setup_for(seq, load_config(seq.meta.config_path), "",
+                                                       std::nullopt, NBVGRASP_TEST_DATA_DIR);
   replay::ReplayOptions options;
   options.out_dir = temp_dir("replayed");
   std::ostringstream out;
   replay::run_replay(seq, setup, options, out);
-  for (const char* f : {"map_tsdf.npy", "map_weight.npy", "semantic_labels.npy", "semantic_confidence.npy"})
+  for (const char* f :
+       {"map_tsdf.npy", "map_weight.npy", "semantic_labels.npy", "semantic_confidence.npy"})
     EXPECT_EQ(file_bytes(options.out_dir + "/" + f), file_bytes(expected_maps + "/" + f)) << f;
 
   std::size_t k = 0;
@@ -238,7 +246,8 @@ TEST(ReplayRecording, RecordedJointsFeedTheReachabilityCheck) {
   ASSERT_TRUE(seq.frames[0].joints);
   EXPECT_TRUE(*seq.frames[0].joints == q);
   EXPECT_FALSE(seq.frames[1].joints);
-  replay::SessionSetup setup = replay::setup_for(seq, config, "", std::nullopt, NBVGRASP_TEST_DATA_DIR);
+  replay::SessionSetup setup =
+      replay::setup_for(seq, config, "", std::nullopt, NBVGRASP_TEST_DATA_DIR);
   std::vector<planning::Joints> seen;
   setup.reachability = [&seen](const planning::Joints& joints) -> replay::GraspReachability {
     seen.push_back(joints);
@@ -270,14 +279,16 @@ TEST(ReplayRecording, FlangePosesUseTheHandEyeCalibration) {
   nlohmann::json line = nlohmann::json::parse(in);
   in.close();
   line.erase("T_base_camera");
-  const Pose T_base_flange = sequence().frames[0].observation.T_world_camera * T_flange_camera.inverse();
+  const Pose T_base_flange =
+      sequence().frames[0].observation.T_world_camera * T_flange_camera.inverse();
   line["T_base_flange"] = {{"matrix", replay::pose_matrix(T_base_flange)}};
   write_text((fs::path(dir) / "frames.jsonl").string(), line.dump() + "\n");
   const replay::Sequence seq = replay::load_sequence(dir);
   EXPECT_EQ(seq.frames[0].pose_frame, replay::PoseFrame::kFlange);
   EXPECT_THROW(replay::load_frame(seq, seq.frames[0]), InputError);
   const replay::LoadedFrame f = replay::load_frame(seq, seq.frames[0], T_flange_camera);
-  EXPECT_TRUE(f.observation.T_world_camera.isApprox(sequence().frames[0].observation.T_world_camera, 1e-12));
+  EXPECT_TRUE(f.observation.T_world_camera.isApprox(sequence().frames[0].observation.T_world_camera,
+                                                    1e-12));
 }
 
 TEST(ReplayRecording, ReaderErrorsNameTheFileAndField) {
@@ -285,7 +296,8 @@ TEST(ReplayRecording, ReaderErrorsNameTheFileAndField) {
   const std::string camera = R"("camera_info": {"image_width": 640, "image_height": 480,
       "camera_matrix": {"rows": 3, "cols": 3, "data": [384.2, 0, 319.5, 0, 384.2, 236.4, 0, 0, 1]},
       "distortion_model": "none", "distortion_coefficients": {"rows": 1, "cols": 5, "data": [0, 0, 0, 0, 0]}})";
-  const auto expect_error = [&](const std::string& meta, const std::string& frames, const std::string& needle) {
+  const auto expect_error = [&](const std::string& meta, const std::string& frames,
+                                const std::string& needle) {
     write_text(dir + "/meta.json", meta);
     write_text(dir + "/frames.jsonl", frames);
     try {
@@ -295,24 +307,31 @@ TEST(ReplayRecording, ReaderErrorsNameTheFileAndField) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  const std::string good_meta = R"({"format": "nbvgrasp-recording", "version": 1, "target_class": "mug", )" + camera + "}";
+  const std::string good_meta =
+      R"({"format": "nbvgrasp-recording", "version": 1, "target_class": "mug", )" + camera + "}";
   const std::string good_frame =
       R"({"id": "a", "depth": "a.png", "T_base_camera": {"position": [0.5, 0, 0.5], "quaternion": [1, 0, 0, 0]}})";
   // The good pair loads.
   write_text(dir + "/meta.json", good_meta);
   write_text(dir + "/frames.jsonl", good_frame + "\n");
   EXPECT_EQ(replay::load_sequence(dir).frames.size(), 1u);
-  expect_error(R"({"format": "nbvgrasp-recording", "version": 1, "colour": 1, )" + camera + "}", good_frame,
-               "unknown field 'colour'");
-  expect_error(R"({"format": "nbvgrasp-recording", "version": 2, )" + camera + "}", good_frame, "version");
+  expect_error(R"({"format": "nbvgrasp-recording", "version": 1, "colour": 1, )" + camera + "}",
+               good_frame, "unknown field 'colour'");
+  expect_error(R"({"format": "nbvgrasp-recording", "version": 2, )" + camera + "}", good_frame,
+               "version");
   expect_error(R"({"format": "nbvgrasp-recording", "version": 1})", good_frame, "camera_info");
-  expect_error(good_meta,
-               R"({"id": "a", "depth": "a.png", "T_base_camera": {"position": [0.5, 0, 0.5], "quaternion": [1, 0, 0, 0.1]}})",
-               "frames.jsonl:1: T_base_camera: quaternion");
-  expect_error(good_meta, R"({"id": "../x", "depth": "a.png", "T_base_camera": {"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}})",
-               "field 'id'");
-  expect_error(good_meta, R"({"id": "a", "depth": "a.png", "T_base_camera": {"matrix": [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}})",
-               "not a rigid transform");
+  expect_error(
+      good_meta,
+      R"({"id": "a", "depth": "a.png", "T_base_camera": {"position": [0.5, 0, 0.5], "quaternion": [1, 0, 0, 0.1]}})",
+      "frames.jsonl:1: T_base_camera: quaternion");
+  expect_error(
+      good_meta,
+      R"({"id": "../x", "depth": "a.png", "T_base_camera": {"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}})",
+      "field 'id'");
+  expect_error(
+      good_meta,
+      R"({"id": "a", "depth": "a.png", "T_base_camera": {"matrix": [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}})",
+      "not a rigid transform");
   expect_error(good_meta, R"({"id": "a", "depth": "a.png"})", "exactly one of");
   expect_error(good_meta, good_frame + "\n" + good_frame, "duplicate frame id");
   expect_error(good_meta, "{oops", "frames.jsonl:1: not valid JSON");
@@ -320,9 +339,9 @@ TEST(ReplayRecording, ReaderErrorsNameTheFileAndField) {
   write_text(dir + "/meta.json", good_meta);
   write_text(dir + "/frames.jsonl", good_frame + "\n");
   DepthImage small(320, 240, 0.5f);
-  std::ofstream(dir + "/a.png", std::ios::binary).write(
-      reinterpret_cast<const char*>(replay::encode_depth_png(small, 1000).data()),
-      static_cast<std::streamsize>(replay::encode_depth_png(small, 1000).size()));
+  std::ofstream(dir + "/a.png", std::ios::binary)
+      .write(reinterpret_cast<const char*>(replay::encode_depth_png(small, 1000).data()),
+             static_cast<std::streamsize>(replay::encode_depth_png(small, 1000).size()));
   const replay::Sequence seq = replay::load_sequence(dir);
   try {
     replay::load_frame(seq, seq.frames[0]);
@@ -343,7 +362,8 @@ TEST(ReplayTum, ReadsAGeneratedSequence) {
   calib::CameraModel cam;
   cam.intrinsics = seq.intrinsics;
   calib::write_camera_yaml(cam, dir + "/camera_info.yaml");
-  std::ofstream depth_txt(dir + "/depth.txt"), rgb_txt(dir + "/rgb.txt"), gt(dir + "/groundtruth.txt");
+  std::ofstream depth_txt(dir + "/depth.txt"), rgb_txt(dir + "/rgb.txt"),
+      gt(dir + "/groundtruth.txt");
   depth_txt << "# depth maps\n# file: 'generated'\n# timestamp filename\n";
   rgb_txt << "# color images\n# timestamp filename\n";
   gt << "# ground truth trajectory\n# timestamp tx ty tz qx qy qz qw\n";
@@ -359,10 +379,12 @@ TEST(ReplayTum, ReadsAGeneratedSequence) {
     const auto& f = seq.frames[i];
     const auto depth_png = replay::encode_depth_png(f.observation.depth, 5000.0);
     std::ofstream(dir + "/depth/" + name.str() + ".png", std::ios::binary)
-        .write(reinterpret_cast<const char*>(depth_png.data()), static_cast<std::streamsize>(depth_png.size()));
+        .write(reinterpret_cast<const char*>(depth_png.data()),
+               static_cast<std::streamsize>(depth_png.size()));
     const auto rgb_png = replay::encode_rgb_png(f.observation.rgb);
     std::ofstream(dir + "/rgb/" + name.str() + ".png", std::ios::binary)
-        .write(reinterpret_cast<const char*>(rgb_png.data()), static_cast<std::streamsize>(rgb_png.size()));
+        .write(reinterpret_cast<const char*>(rgb_png.data()),
+               static_cast<std::streamsize>(rgb_png.size()));
     depth_txt << name.str() << " depth/" << name.str() << ".png\n";
     rgb_txt << std::fixed << (t + 0.004) << " rgb/" << name.str() << ".png\n";
     nlohmann::json dets = nlohmann::json::array();
@@ -370,16 +392,20 @@ TEST(ReplayTum, ReadsAGeneratedSequence) {
       const std::string mask = name.str() + ".mask" + std::to_string(k) + ".png";
       const auto png = replay::encode_mask_png(f.detections[k].mask);
       std::ofstream(dir + "/detections/" + mask, std::ios::binary)
-          .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-      dets.push_back({{"class", f.detections[k].class_name}, {"confidence", f.detections[k].confidence}, {"mask", mask}});
+          .write(reinterpret_cast<const char*>(png.data()),
+                 static_cast<std::streamsize>(png.size()));
+      dets.push_back({{"class", f.detections[k].class_name},
+                      {"confidence", f.detections[k].confidence},
+                      {"mask", mask}});
     }
     write_text(dir + "/detections/" + name.str() + ".detections.json", dets.dump());
     // Trajectory samples 10 ms before and after the depth stamp, so the reader interpolates.
     for (double dt : {-0.01, 0.01}) {
       const Pose& T = f.observation.T_world_camera;
       const Eigen::Vector4d q = quat_xyzw(T);
-      gt << std::fixed << (t + dt) << " " << T.translation().x() << " " << T.translation().y() << " "
-         << T.translation().z() << " " << q[0] << " " << q[1] << " " << q[2] << " " << q[3] << "\n";
+      gt << std::fixed << (t + dt) << " " << T.translation().x() << " " << T.translation().y()
+         << " " << T.translation().z() << " " << q[0] << " " << q[1] << " " << q[2] << " " << q[3]
+         << "\n";
     }
   }
   depth_txt.close();
@@ -400,7 +426,8 @@ TEST(ReplayTum, ReadsAGeneratedSequence) {
     double worst = 0.0;
     for (std::size_t p = 0; p < truth.depth.data.size(); ++p)
       if (truth.depth.data[p] > 0 && truth.depth.data[p] < 13.0)
-        worst = std::max(worst, std::abs(double(f.observation.depth.data[p]) - truth.depth.data[p]));
+        worst =
+            std::max(worst, std::abs(double(f.observation.depth.data[p]) - truth.depth.data[p]));
     EXPECT_LE(worst, 0.5 / 5000.0 + 1e-6);
     EXPECT_EQ(f.detections.size(), seq.frames[i].detections.size());
   }
@@ -419,7 +446,8 @@ TEST(ReplayTum, ReadsAGeneratedSequence) {
       replay::setup_for(tum, config, seq.target_class, std::nullopt, NBVGRASP_TEST_DATA_DIR);
   EXPECT_EQ(setup.candidates.size(), 16u);  // sample-all: TUM cameras are on no known arm
   std::ostringstream out;
-  const replay::ReplaySummary summary = replay::run_replay(tum, setup, replay::ReplayOptions(), out);
+  const replay::ReplaySummary summary =
+      replay::run_replay(tum, setup, replay::ReplayOptions(), out);
   EXPECT_EQ(summary.frames, 5);
   EXPECT_EQ(summary.ticks, 3);
   const auto lines = lines_of(out.str());
@@ -429,7 +457,8 @@ TEST(ReplayTum, ReadsAGeneratedSequence) {
   EXPECT_GT(last["map"]["target_voxels"].get<int>(), 0);
 
   // A frame whose stamp lies outside the trajectory is skipped and noted.
-  std::ofstream(dir + "/depth.txt", std::ios::app) << std::fixed << (t0 + 100.0) << " depth/missing.png\n";
+  std::ofstream(dir + "/depth.txt", std::ios::app)
+      << std::fixed << (t0 + 100.0) << " depth/missing.png\n";
   const replay::Sequence longer = replay::load_sequence(dir);
   EXPECT_EQ(longer.frames.size(), seq.frames.size());
   ASSERT_FALSE(longer.notes.empty());
@@ -438,8 +467,7 @@ TEST(ReplayTum, ReadsAGeneratedSequence) {
 
 TEST(ReplayTum, TrajectoryInterpolationAndErrors) {
   const std::string dir = temp_dir("traj");
-  write_text(dir + "/gt.txt",
-             "# comment\n1.0 0 0 0 0 0 0 1\n2.0 1 2 3 0 0 0.7071 0.7071\n");
+  write_text(dir + "/gt.txt", "# comment\n1.0 0 0 0 0 0 0 1\n2.0 1 2 3 0 0 0.7071 0.7071\n");
   const auto traj = replay::read_tum_trajectory(dir + "/gt.txt");
   ASSERT_EQ(traj.size(), 2u);
   const auto mid = replay::interpolate_trajectory(traj, 1.5, 2.0);
@@ -462,7 +490,8 @@ TEST(ReplayTum, TrajectoryInterpolationAndErrors) {
   bad("1.0 0 0 0 0 0 0 2\n", "norm");
   bad("1.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n", "bad.txt:2: timestamps must increase");
   bad("1.0 0 nan 0 0 0 0 1\n", "not a finite number");
-  write_text(dir + "/assoc.txt", "1.0 rgb/a.png 1.01 depth/a.png\n2.0 depth/b.png 2.01 rgb/b.png\n");
+  write_text(dir + "/assoc.txt",
+             "1.0 rgb/a.png 1.01 depth/a.png\n2.0 depth/b.png 2.01 rgb/b.png\n");
   const auto assoc = replay::read_tum_associations(dir + "/assoc.txt");
   ASSERT_EQ(assoc.size(), 2u);
   EXPECT_EQ(assoc[1].second.path, "depth/b.png");

@@ -23,7 +23,8 @@ struct RenderedSequence {
 };
 
 /// `count` views at azimuths spread from the robot side, elevation 40-60 degrees, radius R_s.
-inline RenderedSequence render_sequence(int count, const PinholeIntrinsics& K = PinholeIntrinsics()) {
+inline RenderedSequence render_sequence(int count,
+                                        const PinholeIntrinsics& K = PinholeIntrinsics()) {
   const std::string data = NBVGRASP_TEST_DATA_DIR;
   static const ObjectCatalog catalog = ObjectCatalog::load(data + "/objects/catalog.json");
   const sim::Scene scene = sim::load_scene(data + "/scenes/occluded_soup_can.json", catalog);
@@ -40,7 +41,8 @@ inline RenderedSequence render_sequence(int count, const PinholeIntrinsics& K = 
   const Config config;
   for (int i = 0; i < count; ++i) {
     const double az = M_PI + 0.35 * i, el = (40.0 + 5.0 * (i % 4)) * M_PI / 180.0;
-    const Pose T = hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius, az, el);
+    const Pose T =
+        hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius, az, el);
     sim::RgbdFrame f = renderer.render(T, K, 0.1, 2.0);
     replay::LoadedFrame lf;
     lf.observation.depth = std::move(f.depth);
@@ -51,7 +53,9 @@ inline RenderedSequence render_sequence(int count, const PinholeIntrinsics& K = 
     lf.observation.T_world_camera = T;
     lf.detections = oracle->detect(lf.observation, scene.target_class);
     // A detection of another class: replay must ignore it as the prompted detector would.
-    if (i == 0) lf.detections.push_back({"table", 0.9, perception::instance_mask(lf.observation.instance, 1)});
+    if (i == 0)
+      lf.detections.push_back(
+          {"table", 0.9, perception::instance_mask(lf.observation.instance, 1)});
     // Recorded data has no instance image.
     lf.observation.instance = InstanceImage();
     lf.observation.instance_classes.clear();

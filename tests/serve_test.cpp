@@ -12,9 +12,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <thread>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -47,14 +47,16 @@ json frame_message(const replay::LoadedFrame& f, const std::string& id, bool tic
   m["type"] = "frame";
   m["id"] = id;
   m["tick"] = tick;
-  m["depth"] = {{"png_base64", replay::encode_base64(replay::encode_depth_png(f.observation.depth, 1000.0))}};
+  m["depth"] = {
+      {"png_base64", replay::encode_base64(replay::encode_depth_png(f.observation.depth, 1000.0))}};
   m["T_base_camera"] = pose_json(f.observation.T_world_camera);
   json dets = json::array();
   for (const auto& d : f.detections)
     if (d.class_name != "table")
-      dets.push_back({{"class", d.class_name},
-                      {"confidence", d.confidence},
-                      {"mask", {{"png_base64", replay::encode_base64(replay::encode_mask_png(d.mask))}}}});
+      dets.push_back(
+          {{"class", d.class_name},
+           {"confidence", d.confidence},
+           {"mask", {{"png_base64", replay::encode_base64(replay::encode_mask_png(d.mask))}}}});
   m["detections"] = dets;
   return m;
 }
@@ -85,7 +87,8 @@ TEST(Serve, AnswersAScriptedSessionAndSurvivesBadMessages) {
   EXPECT_EQ(first["policy"]["view"], 1);
   EXPECT_GT(first["map"]["target_voxels"].get<int>(), 0);
   const std::string decision = first["policy"]["decision"];
-  EXPECT_EQ(decision.rfind("move", 0), 0u) << decision;  // one view cannot meet a stability window of 2
+  EXPECT_EQ(decision.rfind("move", 0), 0u)
+      << decision;  // one view cannot meet a stability window of 2
   EXPECT_FALSE(first["policy"]["next_view"].is_null());
   const json status = send(R"({"type": "status", "id": 1})");
   EXPECT_EQ(status["type"], "status");
@@ -99,14 +102,16 @@ TEST(Serve, AnswersAScriptedSessionAndSurvivesBadMessages) {
   EXPECT_EQ(malformed["line"], 3);
 
   json wrong_size = frame_message(sequence().frames[1], "small");
-  wrong_size["depth"] = {{"png_base64", replay::encode_base64(replay::encode_depth_png(DepthImage(320, 240, 0.5f), 1000))}};
+  wrong_size["depth"] = {{"png_base64", replay::encode_base64(replay::encode_depth_png(
+                                            DepthImage(320, 240, 0.5f), 1000))}};
   json e = send(wrong_size.dump());
   EXPECT_EQ(e["type"], "error");
   EXPECT_EQ(e["id"], "small");
   EXPECT_NE(e["message"].get<std::string>().find("320 x 240"), std::string::npos) << e.dump();
 
   json wrong_mask = frame_message(sequence().frames[1], "mask");
-  wrong_mask["detections"][0]["mask"] = {{"png_base64", replay::encode_base64(replay::encode_mask_png(Mask(64, 48, 1)))}};
+  wrong_mask["detections"][0]["mask"] = {
+      {"png_base64", replay::encode_base64(replay::encode_mask_png(Mask(64, 48, 1)))}};
   e = send(wrong_mask.dump());
   EXPECT_EQ(e["type"], "error");
   EXPECT_NE(e["message"].get<std::string>().find("mask is 64 x 48"), std::string::npos) << e.dump();
@@ -121,15 +126,19 @@ TEST(Serve, AnswersAScriptedSessionAndSurvivesBadMessages) {
   unknown_class["detections"][0]["class"] = "tomato sup can";
   e = send(unknown_class.dump());
   EXPECT_EQ(e["type"], "error");
-  EXPECT_NE(e["message"].get<std::string>().find("unknown class 'tomato sup can'"), std::string::npos) << e.dump();
+  EXPECT_NE(e["message"].get<std::string>().find("unknown class 'tomato sup can'"),
+            std::string::npos)
+      << e.dump();
 
   e = send(R"({"type": "teleport"})");
   EXPECT_EQ(e["type"], "error");
   e = send(R"([1, 2, 3])");
   EXPECT_EQ(e["type"], "error");
-  e = send(R"({"type": "frame", "depth": {"png_base64": "!!!!"}, "T_base_camera": {"matrix": [1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1]}})");
+  e = send(
+      R"({"type": "frame", "depth": {"png_base64": "!!!!"}, "T_base_camera": {"matrix": [1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1]}})");
   EXPECT_EQ(e["type"], "error");
-  e = send(R"({"type": "frame", "depth": "/nonexistent/depth.png", "T_base_camera": {"matrix": [1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1]}})");
+  e = send(
+      R"({"type": "frame", "depth": "/nonexistent/depth.png", "T_base_camera": {"matrix": [1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1]}})");
   EXPECT_EQ(e["type"], "error");
   EXPECT_NE(e["message"].get<std::string>().find("/nonexistent/depth.png"), std::string::npos);
   EXPECT_EQ(serve.handle_line("   "), "");  // blank lines get no reply
@@ -144,8 +153,8 @@ TEST(Serve, AnswersAScriptedSessionAndSurvivesBadMessages) {
   const std::string dir = (fs::temp_directory_path() / "replay-serve-test").string();
   fs::create_directories(dir);
   const auto png = replay::encode_depth_png(sequence().frames[1].observation.depth, 1000.0);
-  std::ofstream(dir + "/d1.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()),
-                                                         static_cast<std::streamsize>(png.size()));
+  std::ofstream(dir + "/d1.png", std::ios::binary)
+      .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
   json by_path = frame_message(sequence().frames[1], "f1");
   by_path["depth"] = dir + "/d1.png";
   const json second = send(by_path.dump());
@@ -176,7 +185,8 @@ TEST(Serve, FlangePosesNeedTheHandEyeCalibration) {
   replay::ServeSession without(o);
   json m = frame_message(sequence().frames[0], "f");
   const Pose T_flange_camera(Eigen::Translation3d(0.0, 0.0, 0.1));
-  m["T_base_flange"] = pose_json(sequence().frames[0].observation.T_world_camera * T_flange_camera.inverse());
+  m["T_base_flange"] =
+      pose_json(sequence().frames[0].observation.T_world_camera * T_flange_camera.inverse());
   m.erase("T_base_camera");
   const json e = json::parse(without.handle_line(m.dump()));
   EXPECT_EQ(e["type"], "error");
@@ -192,7 +202,8 @@ TEST(Serve, FlangePosesNeedTheHandEyeCalibration) {
 
 // Two clients one after the other on the UNIX socket: the map survives the first disconnect.
 TEST(Serve, UnixSocketServesClientsInTurn) {
-  const std::string path = (fs::temp_directory_path() / ("replay-serve-" + std::to_string(getpid()) + ".sock")).string();
+  const std::string path =
+      (fs::temp_directory_path() / ("replay-serve-" + std::to_string(getpid()) + ".sock")).string();
   replay::ServeSession serve(options());
   std::thread server([&] { replay::serve_unix_socket(serve, path, nullptr); });
   const auto connect_and_send = [&](const std::vector<std::string>& lines) {
@@ -253,11 +264,13 @@ TEST(Serve, ExecutableReadsStdinAndWritesOneLinePerMessage) {
     in << frame_message(sequence().frames[0], "a").dump() << "\n";
     in << "not json\n";
     in << frame_message(sequence().frames[1], "b").dump() << "\n";
-    in << R"({"type": "quit"})" << "\n";
+    in << R"({"type": "quit"})"
+       << "\n";
     in << frame_message(sequence().frames[2], "after quit").dump() << "\n";
   }
-  const auto r = test::run_cli("--json serve --camera-info " + dir + "/camera_info.yaml --target '" +
-                               sequence().target_class + "' --candidates sample-all --set planner.num_candidates=16 --out " +
+  const auto r = test::run_cli("--json serve --camera-info " + dir +
+                               "/camera_info.yaml --target '" + sequence().target_class +
+                               "' --candidates sample-all --set planner.num_candidates=16 --out " +
                                dir + "/out < " + dir + "/session.jsonl");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::vector<json> lines;

@@ -78,8 +78,9 @@ class SimbodyContactTest : public ::testing::Test {
   }
   // Steps both backends side by side (steps x 20 ms) and requires bit-identical object poses after
   // every step; `each_step` sees the first backend after each step.
-  static void expect_same_trajectory(sim::PhysicsBackend& a, sim::PhysicsBackend& b, int steps,
-                                     const std::function<void(const sim::PhysicsBackend&)>& each_step) {
+  static void expect_same_trajectory(
+      sim::PhysicsBackend& a, sim::PhysicsBackend& b, int steps,
+      const std::function<void(const sim::PhysicsBackend&)>& each_step) {
     for (int k = 0; k < steps; ++k) {
       a.step(0.02);
       b.step(0.02);
@@ -124,7 +125,7 @@ TEST_F(SimbodyContactTest, FlatHalfSpaceTrackerGivesTheSameTrajectoryAsSimbodys)
   // Two YCB meshes dropped tilted, so that they land on edges, tip and come to rest: every step's
   // face set reaches the forces, so equal trajectories mean equal contact sets.
   const auto tilted = [](const Eigen::Vector3d& p, double yaw, const Eigen::Vector3d& axis,
-                          double angle) {
+                         double angle) {
     Pose T = test::make_pose(p, yaw);
     T.linear() = T.linear() * Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
     return T;

@@ -13,9 +13,11 @@ inline TriangleMesh make_box(const Eigen::Vector3d& size) {
   TriangleMesh m;
   const Eigen::Vector3d h = 0.5 * size;
   for (int i = 0; i < 8; ++i)
-    m.vertices.emplace_back((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z());
+    m.vertices.emplace_back((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(),
+                            (i & 4) ? h.z() : -h.z());
   // Each quad listed counter-clockwise seen from outside.
-  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
   for (const auto& q : quads) {
     m.faces.push_back({q[0], q[1], q[2]});
     m.faces.push_back({q[0], q[2], q[3]});
@@ -31,7 +33,8 @@ inline TriangleMesh make_sphere(double r, int stacks = 32, int slices = 64) {
     const double th = M_PI * i / stacks;
     for (int j = 0; j < slices; ++j) {
       const double ph = 2 * M_PI * j / slices;
-      m.vertices.emplace_back(r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th));
+      m.vertices.emplace_back(r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph),
+                              r * std::cos(th));
     }
   }
   m.vertices.emplace_back(0, 0, -r);
@@ -43,7 +46,8 @@ inline TriangleMesh make_sphere(double r, int stacks = 32, int slices = 64) {
       m.faces.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
       m.faces.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
     }
-  for (int j = 0; j < slices; ++j) m.faces.push_back({south, ring(stacks - 1, j + 1), ring(stacks - 1, j)});
+  for (int j = 0; j < slices; ++j)
+    m.faces.push_back({south, ring(stacks - 1, j + 1), ring(stacks - 1, j)});
   return m;
 }
 

@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -16,12 +16,12 @@
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
-#include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/loop/trial.hpp"
 #include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/replay/session.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::loop {
 namespace {
@@ -45,7 +45,9 @@ const robot::PandaModel& panda() {
   return m;
 }
 
-Scene scene(const std::string& name) { return load_scene(kData + "/scenes/" + name + ".json", catalog()); }
+Scene scene(const std::string& name) {
+  return load_scene(kData + "/scenes/" + name + ".json", catalog());
+}
 
 // Random views that never become ready to grasp: the trial uses its whole budget of `views`.
 TrialResult exploring_random_trial(int views, int candidates) {
@@ -58,7 +60,8 @@ TrialResult exploring_random_trial(int views, int candidates) {
   c.grasp.stability_window = 15;
   TrialOptions o;
   o.seed = 3;
-  return run_trial(load_scene(kData + "/scenes/occluded_soup_can.json", catalog()), catalog(), panda(), c, o);
+  return run_trial(load_scene(kData + "/scenes/occluded_soup_can.json", catalog()), catalog(),
+                   panda(), c, o);
 }
 
 Config config(const std::string& backend, const std::string& policy) {
@@ -72,7 +75,8 @@ Config config(const std::string& backend, const std::string& policy) {
 json record_of(const TrialResult& r) { return json::parse(trial_result_to_json(r)); }
 
 bool typed_outcome(const std::string& outcome) {
-  return outcome == "success" || outcome == "abort" || outcome == "grasp-failure" || outcome == "physics-error";
+  return outcome == "success" || outcome == "abort" || outcome == "grasp-failure" ||
+         outcome == "physics-error";
 }
 
 // ---- both engines: the single-view baseline on the open scene (settle, observe, grasp, lift) ----
@@ -80,7 +84,8 @@ bool typed_outcome(const std::string& outcome) {
 class TrialOnEngine : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(TrialOnEngine, InitialViewTrialEndsWithATypedOutcomeAndAValidRecord) {
-  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), config(GetParam(), "initial"), {});
+  const TrialResult r =
+      run_trial(scene("simple_three"), catalog(), panda(), config(GetParam(), "initial"), {});
   const json j = record_of(r);
   EXPECT_TRUE(typed_outcome(j.at("outcome").get<std::string>())) << j.dump();
   EXPECT_EQ(j.at("backend"), GetParam());
@@ -99,7 +104,8 @@ TEST_P(TrialOnEngine, InitialViewTrialEndsWithATypedOutcomeAndAValidRecord) {
 TEST_P(TrialOnEngine, InjectedNanStateEndsTheTrialAsPhysicsError) {
   TrialOptions o;
   o.after_settle = [](PhysicsBackend& b) { b.inject_nan_velocity(0); };
-  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), config(GetParam(), "initial"), o);
+  const TrialResult r =
+      run_trial(scene("simple_three"), catalog(), panda(), config(GetParam(), "initial"), o);
   EXPECT_EQ(r.outcome, TrialOutcome::kPhysicsError) << r.message;
   EXPECT_FALSE(r.message.empty());
   EXPECT_EQ(record_of(r).at("outcome"), "physics-error");
@@ -111,7 +117,8 @@ INSTANTIATE_TEST_SUITE_P(Engines, TrialOnEngine, ::testing::Values("ode", "simbo
 // ---- the active loop (ODE) ----
 
 TEST(Trial, SemanticTrialOnTheOccludedSceneMovesAndRecordsEveryTick) {
-  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), config("ode", "semantic"), {});
+  const TrialResult r =
+      run_trial(scene("occluded_soup_can"), catalog(), panda(), config("ode", "semantic"), {});
   const json j = record_of(r);
   EXPECT_TRUE(typed_outcome(j.at("outcome").get<std::string>())) << j.dump();
   const int views = j.at("views").get<int>();
@@ -121,7 +128,8 @@ TEST(Trial, SemanticTrialOnTheOccludedSceneMovesAndRecordsEveryTick) {
   EXPECT_GT(j.at("robot_time").get<double>(), 0.0);
   EXPECT_GT(j.at("path_length").get<double>(), 0.0);
   EXPECT_GT(j.at("occlusion").get<double>(), 0.7) << "the shipped occluded scene";
-  // Every tick but the last re-plans x_d from gains over all candidates; the frames in between are fused.
+  // Every tick but the last re-plans x_d from gains over all candidates; the frames in between are
+  // fused.
   for (int i = 0; i + 1 < views; ++i) {
     const json& v = j.at("view_records")[static_cast<std::size_t>(i)];
     EXPECT_EQ(v.at("decision").get<std::string>().rfind("move", 0), 0u) << v.at("decision");
@@ -148,7 +156,8 @@ TEST(Trial, ViewsAreTicksAtThePolicyRate) {
     // The camera moves between ticks at (at most) the linear velocity, without stopping.
     for (std::size_t i = 1; i < r.view_records.size(); ++i) {
       EXPECT_GT(r.view_records[i].path_length, 0.0) << "tick " << i + 1;
-      EXPECT_LT(r.view_records[i].path_length, 2.2 * c.motion.linear_velocity / rate) << "tick " << i + 1;
+      EXPECT_LT(r.view_records[i].path_length, 2.2 * c.motion.linear_velocity / rate)
+          << "tick " << i + 1;
     }
   }
 }
@@ -182,7 +191,8 @@ TEST(Trial, RandomKeepsItsTargetUntilItIsReached) {
     if (v.target < 0) continue;
     if (v.replanned) {
       ++new_targets;
-      EXPECT_LT(translation_distance(v.T_world_camera, prev.T_world_target), c.planner.reached_radius)
+      EXPECT_LT(translation_distance(v.T_world_camera, prev.T_world_target),
+                c.planner.reached_radius)
           << "tick " << v.view << " drew a new target before reaching the old one";
     } else {
       EXPECT_EQ(v.target, prev.target) << "tick " << v.view;
@@ -192,15 +202,17 @@ TEST(Trial, RandomKeepsItsTargetUntilItIsReached) {
 }
 
 TEST(Trial, MultiViewTrialReachesTheStabilityWindowAndExecutes) {
-  // The soup can stands in the open: while the camera moves, valid grasps at the same place are found
-  // in T consecutive ticks, the window is met and the grasp is executed (and holds) in physics.
+  // The soup can stands in the open: while the camera moves, valid grasps at the same place are
+  // found in T consecutive ticks, the window is met and the grasp is executed (and holds) in
+  // physics.
   Config c = config("ode", "semantic");
   const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), c, {});
   const json j = record_of(r);
   ASSERT_TRUE(r.grasp_executed) << j.dump();
   EXPECT_GE(r.views, c.grasp.stability_window);
   EXPECT_LE(r.views, c.planner.max_views);
-  EXPECT_EQ(r.view_records.back().decision.rfind("grasp: stable", 0), 0u) << r.view_records.back().decision;
+  EXPECT_EQ(r.view_records.back().decision.rfind("grasp: stable", 0), 0u)
+      << r.view_records.back().decision;
   EXPECT_EQ(r.view_records.back().stability_support, c.grasp.stability_window);
   EXPECT_EQ(r.outcome, TrialOutcome::kSuccess) << r.outcome_type << ": " << r.message;
 }
@@ -216,8 +228,8 @@ TEST(Trial, QualityStabilityRuleIsRecordedAndEndsTheTrial) {
 }
 
 TEST(Trial, GeometricBboxBoxEnclosesTheSettledTarget) {
-  // The scene file holds the target 3 cm above where it comes to rest: the given box must follow the
-  // settled pose, not the file's.
+  // The scene file holds the target 3 cm above where it comes to rest: the given box must follow
+  // the settled pose, not the file's.
   Scene s = scene("simple_three");
   s.objects[static_cast<std::size_t>(s.target_index)].T_world_object.translation().z() += 0.03;
   Config c = config("ode", "geometric-bbox");
@@ -225,7 +237,8 @@ TEST(Trial, GeometricBboxBoxEnclosesTheSettledTarget) {
   const TrialResult r = run_trial(s, catalog(), panda(), c, {});
   ASSERT_TRUE(r.given_box.has_value());
   const GridSpec grid = c.grid();
-  const VoxelBox settled = sim::ground_truth_target_box(s, catalog(), grid, r.T_world_target_settled);
+  const VoxelBox settled =
+      sim::ground_truth_target_box(s, catalog(), grid, r.T_world_target_settled);
   EXPECT_EQ(r.given_box->lo, settled.lo);
   EXPECT_EQ(r.given_box->hi, settled.hi);
   EXPECT_NE(sim::ground_truth_target_box(s, catalog(), grid).lo.z(), settled.lo.z())
@@ -294,14 +307,16 @@ TEST(Trial, RecordedTrialReplaysToTheSameMapsAndDecisions) {
   ASSERT_GE(r.views, 2);
 
   const replay::Sequence seq = replay::load_sequence(dir.string());
-  const replay::SessionSetup setup = replay::setup_for(seq, c, "", std::nullopt, kData, std::nullopt);
+  const replay::SessionSetup setup =
+      replay::setup_for(seq, c, "", std::nullopt, kData, std::nullopt);
   replay::ReplayOptions ro;
   ro.out_dir = out.string();
   std::ostringstream lines;
   replay::run_replay(seq, setup, ro, lines);
 
   // The maps, byte for byte.
-  for (const char* f : {"map_tsdf.npy", "map_weight.npy", "semantic_labels.npy", "semantic_confidence.npy"})
+  for (const char* f :
+       {"map_tsdf.npy", "map_weight.npy", "semantic_labels.npy", "semantic_confidence.npy"})
     EXPECT_EQ(file_bytes(dir / f), file_bytes(out / f)) << f;
   // The same decisions, targets and valid grasps at every tick.
   std::vector<json> ticks;
@@ -314,11 +329,14 @@ TEST(Trial, RecordedTrialReplaysToTheSameMapsAndDecisions) {
   for (std::size_t i = 0; i < ticks.size(); ++i) {
     const TickRecord& v = r.view_records[i];
     const auto kind = [](const std::string& d) { return d.substr(0, d.find(':')); };
-    EXPECT_EQ(kind(v.decision), kind(ticks[i].at("decision").get<std::string>())) << "tick " << i + 1;
-    EXPECT_EQ(v.valid_grasps, static_cast<int>(ticks[i].at("valid_grasps").size())) << "tick " << i + 1;
+    EXPECT_EQ(kind(v.decision), kind(ticks[i].at("decision").get<std::string>()))
+        << "tick " << i + 1;
+    EXPECT_EQ(v.valid_grasps, static_cast<int>(ticks[i].at("valid_grasps").size()))
+        << "tick " << i + 1;
     if (v.target >= 0) {
       ASSERT_FALSE(ticks[i].at("next_view").is_null()) << "tick " << i + 1;
-      EXPECT_EQ(v.target_index, ticks[i].at("next_view").at("candidate").get<int>()) << "tick " << i + 1;
+      EXPECT_EQ(v.target_index, ticks[i].at("next_view").at("candidate").get<int>())
+          << "tick " << i + 1;
     }
   }
   fs::remove_all(dir);
@@ -347,8 +365,12 @@ TEST(Trial, PerViewMetricsStayInRangeAndCoverageNeverShrinks) {
 // ---- failure paths: bad inputs throw before any physics runs ----
 
 TEST(Trial, UnknownPolicyBackendOrDetectorThrowsNamingTheRegisteredOnes) {
-  EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), config("ode", "oracle-nbv"), {}), NotFoundError);
-  EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), config("bullet", "initial"), {}), NotFoundError);
+  EXPECT_THROW(
+      run_trial(scene("simple_three"), catalog(), panda(), config("ode", "oracle-nbv"), {}),
+      NotFoundError);
+  EXPECT_THROW(
+      run_trial(scene("simple_three"), catalog(), panda(), config("bullet", "initial"), {}),
+      NotFoundError);
   Config c = config("ode", "initial");
   c.grasp.detector = "no-such-detector";
   EXPECT_THROW(run_trial(scene("simple_three"), catalog(), panda(), c, {}), NotFoundError);

@@ -544,8 +544,8 @@ void OdeBackend::build_robot(const sim::BackendSetup& setup) {
 }
 
 // ODE's auto-disable, per object body: idle while slower than both thresholds for the given number
-// of consecutive steps (instantaneous velocity, no averaging). A disabled body is woken by ODE itself
-// when a contact joint ties it to an awake body's island.
+// of consecutive steps (instantaneous velocity, no averaging). A disabled body is woken by ODE
+// itself when a contact joint ties it to an awake body's island.
 void OdeBackend::enable_sleeping(dBodyID b) {
   if (!(cfg_.sleep_speed > 0.0)) return;
   dBodySetAutoDisableFlag(b, 1);
@@ -853,7 +853,7 @@ void OdeBackend::step(double duration) {
     // ODE clears accumulated forces after every step: the wrenches are added again each time.
     for (const auto& [i, w] : wrenches_.by_object()) {
       const dBodyID body = bodies_[object_bodies_[i]].ode;  // at the COM (the object frame)
-      dBodyEnable(body);  // ODE ignores forces on a sleeping body
+      dBodyEnable(body);                                    // ODE ignores forces on a sleeping body
       dBodyAddForce(body, w.first.x(), w.first.y(), w.first.z());
       dBodyAddTorque(body, w.second.x(), w.second.y(), w.second.z());
     }

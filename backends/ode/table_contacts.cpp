@@ -32,8 +32,8 @@ int TableContactMesh::collide(dGeomID trimesh, dGeomID plane, int max_contacts,
   // micrometre of margin for the box's own rounding), no corner can be below it.
   dReal box[6];
   dGeomGetAABB(trimesh, box);
-  const double lowest = (p[0] >= 0 ? box[0] : box[1]) * p[0] + (p[1] >= 0 ? box[2] : box[3]) * p[1] +
-                        (p[2] >= 0 ? box[4] : box[5]) * p[2];
+  const double lowest = (p[0] >= 0 ? box[0] : box[1]) * p[0] +
+                        (p[1] >= 0 ? box[2] : box[3]) * p[1] + (p[2] >= 0 ? box[4] : box[5]) * p[2];
   if (lowest > p[3] + 1e-6) return 0;
   const dReal* pos = dGeomGetPosition(trimesh);
   const dReal* R = dGeomGetRotation(trimesh);  // 3x4, row-major
@@ -95,13 +95,15 @@ int TableContactMesh::collide_spread(dGeomID trimesh, dGeomID plane, int max_con
     return n;
   }
   auto dist2 = [&](int a, int b) {
-    const dContactGeom &p = all_[static_cast<std::size_t>(a)], &q = all_[static_cast<std::size_t>(b)];
+    const dContactGeom &p = all_[static_cast<std::size_t>(a)],
+                       &q = all_[static_cast<std::size_t>(b)];
     const double dx = p.pos[0] - q.pos[0], dy = p.pos[1] - q.pos[1], dz = p.pos[2] - q.pos[2];
     return dx * dx + dy * dy + dz * dz;
   };
   int first = 0;
   for (int k = 1; k < n; ++k)
-    if (all_[static_cast<std::size_t>(k)].depth > all_[static_cast<std::size_t>(first)].depth) first = k;
+    if (all_[static_cast<std::size_t>(k)].depth > all_[static_cast<std::size_t>(first)].depth)
+      first = k;
   std::vector<double> d(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
   int last = first;
   *out(0) = all_[static_cast<std::size_t>(first)];

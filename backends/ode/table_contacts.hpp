@@ -2,10 +2,11 @@
 
 // Contacts of an object trimesh with the table plane, with exactly the output of ODE 0.16's
 // dCollideTrimeshPlane (the first max_contacts vertices below the plane, each vertex once, in the
-// order of the triangles' corners) but cheaper: it returns at once when the trimesh's box lies above
-// the plane (ODE walks all ~1500 triangles of a collision mesh every step to find nothing), and it
-// reads the vertices directly instead of through OPCODE's per-triangle fetch and ODE's per-call reset
-// of a vertex-use cache. Backend-internal: ODE's headers stay out of the public include tree.
+// order of the triangles' corners) but cheaper: it returns at once when the trimesh's box lies
+// above the plane (ODE walks all ~1500 triangles of a collision mesh every step to find nothing),
+// and it reads the vertices directly instead of through OPCODE's per-triangle fetch and ODE's
+// per-call reset of a vertex-use cache. Backend-internal: ODE's headers stay out of the public
+// include tree.
 
 #include <vector>
 
@@ -37,9 +38,9 @@ class TableContactMesh {
                      int skip) const;
 
  private:
-  std::vector<double> xyz_;     // float-rounded, 3 per vertex
-  std::vector<int> corners_;    // vertex index per triangle corner
-  mutable std::vector<unsigned> seen_;     // scratch: stamp_ of the call that tested it
+  std::vector<double> xyz_;             // float-rounded, 3 per vertex
+  std::vector<int> corners_;            // vertex index per triangle corner
+  mutable std::vector<unsigned> seen_;  // scratch: stamp_ of the call that tested it
   mutable unsigned stamp_ = 0;
   mutable std::vector<dContactGeom> all_;  // scratch of collide_spread
 };

@@ -270,7 +270,8 @@ class FlatHalfSpaceMeshTracker : public SimTK::ContactTracker {
                     const SimTK::ContactGeometry&, const SimTK::Transform& X_GM,
                     const SimTK::ContactGeometry& geo_mesh, SimTK::Real cutoff,
                     SimTK::Contact& current) const override {
-    if (cutoff != 0) return false;  // proximity queries are not supported (nor by Simbody's tracker)
+    if (cutoff != 0)
+      return false;  // proximity queries are not supported (nor by Simbody's tracker)
     const Flat& m = flat(geo_mesh);
     const SimTK::Transform X_HM = ~X_GH * X_GM;
     // The half-space is x <= 0 of its frame: its outward normal, in the mesh frame, is the
@@ -385,7 +386,7 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
   // arrays, so that the pair descent runs without Simbody's out-of-line OBB accessors.
   struct FlatTree {
     struct Box {
-      SimTK::Vec3 center, half;  // in the mesh frame
+      SimTK::Vec3 center, half;   // in the mesh frame
       int left = -1, right = -1;  // children; -1: leaf with faces[begin, end)
       int begin = 0, end = 0;
     };
@@ -478,8 +479,7 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
     FlatPairQuery(const FlatTree& t1, const FlatTree& t2, const Mesh& m2,
                   const SimTK::Transform& X_M1M2, std::set<int>& faces1, std::set<int>& faces2,
                   Scratch* scratch)
-        : t1_(t1), t2_(t2), m2_(m2), X_(X_M1M2), faces1_(faces1), faces2_(faces2),
-          sc_(*scratch) {
+        : t1_(t1), t2_(t2), m2_(m2), X_(X_M1M2), faces1_(faces1), faces2_(faces2), sc_(*scratch) {
       const SimTK::Rotation& R = X_.R();
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
@@ -512,7 +512,8 @@ class LocalMeshMeshTracker : public SimTK::ContactTracker {
       return sc_.center2[b];
     }
 
-    // Separating-axis test of box a (axis-aligned in mesh1) and box b (mesh2's frame, rotated by R).
+    // Separating-axis test of box a (axis-aligned in mesh1) and box b (mesh2's frame, rotated by
+    // R).
     bool overlap(int a, int b) {
       const FlatTree::Box& A = t1_.boxes[a];
       const FlatTree::Box& B = t2_.boxes[b];
@@ -1021,7 +1022,8 @@ SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOpti
   contact_.setTransitionVelocity(options_.transition_velocity);
   if (options_.local_mesh_tracker)
     tracker_.adoptContactTracker(new LocalMeshMeshTracker(options_.flat_mesh_trees));
-  if (options_.flat_half_space_tracker) tracker_.adoptContactTracker(new FlatHalfSpaceMeshTracker());
+  if (options_.flat_half_space_tracker)
+    tracker_.adoptContactTracker(new FlatHalfSpaceMeshTracker());
   if (options_.linear_friction)
     contact_.adoptForceGenerator(new FoundationContactForce(cfg_.rolling_friction));
 

@@ -150,7 +150,8 @@ struct YamlReader {
   // An undefined node when the key is absent (a default-constructed YAML::Node is a defined null).
   YAML::Node find(const char* section, const char* name) {
     const YAML::Node sec = root[section];
-    if (!sec.IsDefined() || !sec.IsMap() || !sec[name].IsDefined()) return YAML::Node(YAML::NodeType::Undefined);
+    if (!sec.IsDefined() || !sec.IsMap() || !sec[name].IsDefined())
+      return YAML::Node(YAML::NodeType::Undefined);
     seen.insert(key_of(section, name));
     return sec[name];
   }
@@ -158,7 +159,8 @@ struct YamlReader {
     if (!n.IsScalar()) fail(source, key, "expected a number");
     try {
       const double x = n.as<double>();
-      if (!std::isfinite(x)) fail(source, key, "expected a finite number, got '" + n.Scalar() + "'");
+      if (!std::isfinite(x))
+        fail(source, key, "expected a finite number, got '" + n.Scalar() + "'");
       return x;
     } catch (const YAML::Exception&) {
       fail(source, key, "expected a number, got '" + n.Scalar() + "'");
@@ -213,7 +215,8 @@ struct YamlReader {
     const auto n = find(s, k);
     if (!n) return;
     const std::string key = key_of(s, k);
-    if (!n.IsSequence() || n.size() != 3) fail(source, key, "expected a list of 3 numbers [x, y, z]");
+    if (!n.IsSequence() || n.size() != 3)
+      fail(source, key, "expected a list of 3 numbers [x, y, z]");
     for (int i = 0; i < 3; ++i) out[i] = parse_real(n[i], key + "[" + std::to_string(i) + "]");
   }
 };
@@ -278,7 +281,8 @@ struct Emitter {
     out << "  " << k << ": " << yaml_string(v) << "\n";
   }
   void path(const char* s, const char* k, const std::string& v) { text(s, k, v); }
-  void choice(const char* s, const char* k, const std::string& v, std::initializer_list<const char*>) {
+  void choice(const char* s, const char* k, const std::string& v,
+              std::initializer_list<const char*>) {
     text(s, k, v);
   }
   void vec3(const char* s, const char* k, const Eigen::Vector3d& v) {
@@ -303,7 +307,8 @@ struct KeyLister {
 
 void check_known_keys(const YAML::Node& root, const std::string& source) {
   if (!root || root.IsNull()) return;
-  if (!root.IsMap()) throw ConfigError(source + ": expected a mapping of sections at the top level");
+  if (!root.IsMap())
+    throw ConfigError(source + ": expected a mapping of sections at the top level");
   std::set<std::string> known;
   std::set<std::string> sections;
   for (const auto& k : config_keys()) {
@@ -330,7 +335,8 @@ void check_known_keys(const YAML::Node& root, const std::string& source) {
       throw ConfigError(source + ": unknown section '" + name + "'; known sections: " + list);
     }
     if (sec.second.IsNull()) continue;
-    if (!sec.second.IsMap()) throw ConfigError(source + ": " + name + ": expected a mapping of keys");
+    if (!sec.second.IsMap())
+      throw ConfigError(source + ": " + name + ": expected a mapping of keys");
     std::set<std::string> seen_keys;
     for (const auto& kv : sec.second) {
       const std::string key = name + "." + key_text(kv.first, name + ": ");

@@ -111,14 +111,17 @@ bool is_valid_pose(const Pose& pose, double tol) {
 
 namespace nbvgrasp {
 
-Pose hemisphere_view(const Eigen::Vector3d& center, double radius, double azimuth_rad, double elevation_rad) {
+Pose hemisphere_view(const Eigen::Vector3d& center, double radius, double azimuth_rad,
+                     double elevation_rad) {
   const Eigen::Vector3d dir(std::cos(elevation_rad) * std::cos(azimuth_rad),
-                            std::cos(elevation_rad) * std::sin(azimuth_rad), std::sin(elevation_rad));
+                            std::cos(elevation_rad) * std::sin(azimuth_rad),
+                            std::sin(elevation_rad));
   const Eigen::Vector3d eye = center + radius * dir;
   // Near the pole, "up" is ill-defined: use the horizontal direction away from the azimuth's side.
-  const Eigen::Vector3d up = std::abs(dir.z()) > 1.0 - 1e-9
-                                 ? Eigen::Vector3d(-std::cos(azimuth_rad), -std::sin(azimuth_rad), 0.0)
-                                 : Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d up =
+      std::abs(dir.z()) > 1.0 - 1e-9
+          ? Eigen::Vector3d(-std::cos(azimuth_rad), -std::sin(azimuth_rad), 0.0)
+          : Eigen::Vector3d::UnitZ();
   return look_at(eye, center, up);
 }
 

@@ -32,13 +32,17 @@ PlyType parse_type(const std::string& name, const std::string& path) {
 std::size_t type_size(PlyType t) {
   switch (t) {
     case PlyType::kInt8:
-    case PlyType::kUint8: return 1;
+    case PlyType::kUint8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16: return 2;
+    case PlyType::kUint16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -61,14 +65,46 @@ double read_binary(std::istream& in, PlyType t, const std::string& path) {
   in.read(buf, static_cast<std::streamsize>(type_size(t)));
   if (!in) throw InputError(path + ": PLY body is truncated");
   switch (t) {
-    case PlyType::kInt8: { std::int8_t v; std::memcpy(&v, buf, 1); return v; }
-    case PlyType::kUint8: { std::uint8_t v; std::memcpy(&v, buf, 1); return v; }
-    case PlyType::kInt16: { std::int16_t v; std::memcpy(&v, buf, 2); return v; }
-    case PlyType::kUint16: { std::uint16_t v; std::memcpy(&v, buf, 2); return v; }
-    case PlyType::kInt32: { std::int32_t v; std::memcpy(&v, buf, 4); return v; }
-    case PlyType::kUint32: { std::uint32_t v; std::memcpy(&v, buf, 4); return v; }
-    case PlyType::kFloat32: { float v; std::memcpy(&v, buf, 4); return v; }
-    case PlyType::kFloat64: { double v; std::memcpy(&v, buf, 8); return v; }
+    case PlyType::kInt8: {
+      std::int8_t v;
+      std::memcpy(&v, buf, 1);
+      return v;
+    }
+    case PlyType::kUint8: {
+      std::uint8_t v;
+      std::memcpy(&v, buf, 1);
+      return v;
+    }
+    case PlyType::kInt16: {
+      std::int16_t v;
+      std::memcpy(&v, buf, 2);
+      return v;
+    }
+    case PlyType::kUint16: {
+      std::uint16_t v;
+      std::memcpy(&v, buf, 2);
+      return v;
+    }
+    case PlyType::kInt32: {
+      std::int32_t v;
+      std::memcpy(&v, buf, 4);
+      return v;
+    }
+    case PlyType::kUint32: {
+      std::uint32_t v;
+      std::memcpy(&v, buf, 4);
+      return v;
+    }
+    case PlyType::kFloat32: {
+      float v;
+      std::memcpy(&v, buf, 4);
+      return v;
+    }
+    case PlyType::kFloat64: {
+      double v;
+      std::memcpy(&v, buf, 8);
+      return v;
+    }
   }
   return 0;
 }
@@ -83,7 +119,8 @@ void add_polygon(TriangleMesh* mesh, const std::vector<int>& poly, const std::st
                  std::size_t face_index) {
   if (poly.size() < 3)
     throw InputError(path + ": face " + std::to_string(face_index) + " has fewer than 3 vertices");
-  for (std::size_t i = 1; i + 1 < poly.size(); ++i) mesh->faces.push_back({poly[0], poly[i], poly[i + 1]});
+  for (std::size_t i = 1; i + 1 < poly.size(); ++i)
+    mesh->faces.push_back({poly[0], poly[i], poly[i + 1]});
 }
 
 void check_indices(const TriangleMesh& mesh, const std::string& path) {
@@ -91,8 +128,8 @@ void check_indices(const TriangleMesh& mesh, const std::string& path) {
   for (std::size_t f = 0; f < mesh.faces.size(); ++f)
     for (int i : mesh.faces[f])
       if (i < 0 || i >= n)
-        throw InputError(path + ": face " + std::to_string(f) + " refers to vertex " + std::to_string(i) +
-                         " but there are " + std::to_string(n) + " vertices");
+        throw InputError(path + ": face " + std::to_string(f) + " refers to vertex " +
+                         std::to_string(i) + " but there are " + std::to_string(n) + " vertices");
   for (std::size_t v = 0; v < mesh.vertices.size(); ++v)
     if (!mesh.vertices[v].allFinite())
       throw InputError(path + ": vertex " + std::to_string(v) + " is not finite");
@@ -155,7 +192,8 @@ TriangleMesh read_ply(const std::string& path) {
   }
   const bool binary = format == "binary_little_endian";
   if (!binary && format != "ascii")
-    throw InputError(path + ": unsupported PLY format '" + format + "' (ascii or binary_little_endian)");
+    throw InputError(path + ": unsupported PLY format '" + format +
+                     "' (ascii or binary_little_endian)");
 
   // Every element needs at least one byte per scalar (binary) or two characters per value (ASCII),
   // so a header announcing more elements than the body can hold is rejected before anything is
@@ -182,7 +220,9 @@ TriangleMesh read_ply(const std::string& path) {
 
   TriangleMesh mesh;
   for (const auto& e : elements) {
-    auto read_value = [&](PlyType t) { return binary ? read_binary(in, t, path) : read_ascii(in, path); };
+    auto read_value = [&](PlyType t) {
+      return binary ? read_binary(in, t, path) : read_ascii(in, path);
+    };
     const bool is_vertex = e.name == "vertex";
     const bool is_face = e.name == "face";
     int ix = -1, iy = -1, iz = -1, iface = -1;
@@ -308,7 +348,8 @@ void write_ply(const std::string& path, const TriangleMesh& mesh) {
       << "property double x\nproperty double y\nproperty double z\n"
       << "element face " << mesh.faces.size() << "\n"
       << "property list uchar int vertex_indices\nend_header\n";
-  for (const auto& v : mesh.vertices) out.write(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
+  for (const auto& v : mesh.vertices)
+    out.write(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
   for (const auto& f : mesh.faces) {
     const std::uint8_t n = 3;
     out.write(reinterpret_cast<const char*>(&n), 1);

@@ -9,17 +9,34 @@
 namespace nbvgrasp {
 namespace {
 
-template <class T> const char* dtype();
-template <> const char* dtype<float>() { return "<f4"; }
-template <> const char* dtype<double>() { return "<f8"; }
-template <> const char* dtype<std::uint8_t>() { return "|u1"; }
-template <> const char* dtype<std::uint16_t>() { return "<u2"; }
-template <> const char* dtype<std::int32_t>() { return "<i4"; }
+template <class T>
+const char* dtype();
+template <>
+const char* dtype<float>() {
+  return "<f4";
+}
+template <>
+const char* dtype<double>() {
+  return "<f8";
+}
+template <>
+const char* dtype<std::uint8_t>() {
+  return "|u1";
+}
+template <>
+const char* dtype<std::uint16_t>() {
+  return "<u2";
+}
+template <>
+const char* dtype<std::int32_t>() {
+  return "<i4";
+}
 
 }  // namespace
 
 template <class T>
-void write_npy(const std::string& path, const std::vector<T>& data, const std::vector<std::size_t>& shape) {
+void write_npy(const std::string& path, const std::vector<T>& data,
+               const std::vector<std::size_t>& shape) {
   std::size_t n = 1;
   for (auto s : shape) n *= s;
   if (n != data.size())
@@ -27,7 +44,8 @@ void write_npy(const std::string& path, const std::vector<T>& data, const std::v
                      std::to_string(data.size()));
   std::ostringstream header;
   header << "{'descr': '" << dtype<T>() << "', 'fortran_order': False, 'shape': (";
-  for (std::size_t i = 0; i < shape.size(); ++i) header << shape[i] << (shape.size() == 1 || i + 1 < shape.size() ? "," : "");
+  for (std::size_t i = 0; i < shape.size(); ++i)
+    header << shape[i] << (shape.size() == 1 || i + 1 < shape.size() ? "," : "");
   header << "), }";
   std::string h = header.str();
   // Magic (6) + version (2) + length (2) + header, padded with spaces and a newline to 64 bytes.
@@ -40,7 +58,8 @@ void write_npy(const std::string& path, const std::vector<T>& data, const std::v
   const std::uint16_t len = static_cast<std::uint16_t>(h.size());
   out.write(reinterpret_cast<const char*>(&len), 2);
   out.write(h.data(), static_cast<std::streamsize>(h.size()));
-  out.write(reinterpret_cast<const char*>(data.data()), static_cast<std::streamsize>(data.size() * sizeof(T)));
+  out.write(reinterpret_cast<const char*>(data.data()),
+            static_cast<std::streamsize>(data.size() * sizeof(T)));
   if (!out) throw InputError(path + ": write failed");
 }
 
@@ -57,12 +76,14 @@ std::vector<T> read_npy(const std::string& path, std::vector<std::size_t>* shape
   std::string h(len, '\0');
   in.read(h.data(), len);
   if (!in) throw InputError(path + ": truncated .npy header");
-  if (h.find(dtype<T>()) == std::string::npos) throw InputError(path + ": unexpected dtype in " + h);
+  if (h.find(dtype<T>()) == std::string::npos)
+    throw InputError(path + ": unexpected dtype in " + h);
   if (h.find("'fortran_order': False") == std::string::npos)
     throw InputError(path + ": only C-order arrays are supported");
   const auto open = h.find('(', h.find("'shape'"));
   const auto close = h.find(')', open);
-  if (open == std::string::npos || close == std::string::npos) throw InputError(path + ": no shape in header");
+  if (open == std::string::npos || close == std::string::npos)
+    throw InputError(path + ": no shape in header");
   shape->clear();
   std::stringstream ss(h.substr(open + 1, close - open - 1));
   std::string item;
@@ -98,8 +119,9 @@ std::vector<T> read_npy(const std::string& path, std::vector<std::size_t>* shape
   return data;
 }
 
-#define NBVGRASP_NPY(T)                                                                       \
-  template void write_npy<T>(const std::string&, const std::vector<T>&, const std::vector<std::size_t>&); \
+#define NBVGRASP_NPY(T)                                                 \
+  template void write_npy<T>(const std::string&, const std::vector<T>&, \
+                             const std::vector<std::size_t>&);          \
   template std::vector<T> read_npy<T>(const std::string&, std::vector<std::size_t>*);
 NBVGRASP_NPY(float)
 NBVGRASP_NPY(double)

@@ -40,9 +40,11 @@ std::string dirname_of(const std::string& path) {
 double number(const json& j, const char* key, const std::string& where) {
   if (!j.contains(key)) throw InputError(where + ": missing field '" + key + "'");
   const auto& v = j.at(key);
-  if (!v.is_number()) throw InputError(where + ": field '" + std::string(key) + "' must be a number");
+  if (!v.is_number())
+    throw InputError(where + ": field '" + std::string(key) + "' must be a number");
   const double x = v.get<double>();
-  if (!std::isfinite(x)) throw InputError(where + ": field '" + std::string(key) + "' is not finite");
+  if (!std::isfinite(x))
+    throw InputError(where + ": field '" + std::string(key) + "' is not finite");
   return x;
 }
 
@@ -54,8 +56,8 @@ std::string text(const json& j, const char* key, const std::string& where) {
 
 Eigen::VectorXd numbers(const json& j, const char* key, std::size_t n, const std::string& where) {
   if (!j.contains(key) || !j.at(key).is_array() || j.at(key).size() != n)
-    throw InputError(where + ": field '" + std::string(key) + "' must be a list of " + std::to_string(n) +
-                     " numbers");
+    throw InputError(where + ": field '" + std::string(key) + "' must be a list of " +
+                     std::to_string(n) + " numbers");
   Eigen::VectorXd out(n);
   for (std::size_t i = 0; i < n; ++i) {
     const auto& v = j.at(key)[i];
@@ -107,7 +109,8 @@ ObjectCatalog ObjectCatalog::load(const std::string& catalog_path) {
     info.graspable = o["graspable"].get<bool>();
     info.render_mesh = text(o, "render_mesh", w);
     info.collision_mesh = text(o, "collision_mesh", w);
-    if (o.contains("source") && o["source"].is_string()) info.source = o["source"].get<std::string>();
+    if (o.contains("source") && o["source"].is_string())
+      info.source = o["source"].get<std::string>();
     if (catalog.objects_.count(info.id)) throw InputError(w + ": duplicate id");
     catalog.objects_[info.id] = info;
   }
@@ -151,7 +154,8 @@ const TriangleMesh& ObjectCatalog::collision_mesh(const std::string& id) const {
   const ObjectInfo& info = get(id);
   std::lock_guard<std::mutex> lock(cache_->mutex);
   auto& slot = cache_->collision[id];
-  if (!slot) slot = std::make_unique<TriangleMesh>(read_mesh(directory_ + "/" + info.collision_mesh));
+  if (!slot)
+    slot = std::make_unique<TriangleMesh>(read_mesh(directory_ + "/" + info.collision_mesh));
   return *slot;
 }
 
@@ -203,8 +207,10 @@ std::vector<ObjectCheck> check_catalog(const ObjectCatalog& catalog) {
       try {
         const TriangleMesh& mesh = is_render ? catalog.render_mesh(id) : catalog.collision_mesh(id);
         const MeshTopology topo = analyze_topology(mesh);
-        if (!topo.valid()) fail(path, topo.describe());
-        else if (!(mesh.signed_volume() > 0)) fail(path, "volume is not positive");
+        if (!topo.valid())
+          fail(path, topo.describe());
+        else if (!(mesh.signed_volume() > 0))
+          fail(path, "volume is not positive");
       } catch (const Error& e) {
         fail(path, e.what());
       }
@@ -215,8 +221,10 @@ std::vector<ObjectCheck> check_catalog(const ObjectCatalog& catalog) {
       fail(catalog.path(), "inertia is not symmetric and finite");
     } else {
       const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I).eigenvalues();
-      if (!(ev.minCoeff() > 0)) fail(catalog.path(), "inertia is not positive definite");
-      else if (ev[0] + ev[1] < ev[2] * (1 - 1e-9)) fail(catalog.path(), "inertia violates the triangle inequality");
+      if (!(ev.minCoeff() > 0))
+        fail(catalog.path(), "inertia is not positive definite");
+      else if (ev[0] + ev[1] < ev[2] * (1 - 1e-9))
+        fail(catalog.path(), "inertia violates the triangle inequality");
     }
     results.push_back(check);
   }

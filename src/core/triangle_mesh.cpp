@@ -39,7 +39,8 @@ TriangleMesh TriangleMesh::transformed(const Pose& T) const {
 
 Eigen::Vector3d TriangleMesh::face_normal(std::size_t f) const {
   const auto& t = faces[f];
-  const Eigen::Vector3d n = (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]);
+  const Eigen::Vector3d n =
+      (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]);
   const double len = n.norm();
   return len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
 }
@@ -83,8 +84,9 @@ MeshTopology analyze_topology(const TriangleMesh& mesh) {
     if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) {
       ++t.degenerate_faces;
     } else {
-      const double area =
-          0.5 * (mesh.vertices[f[1]] - mesh.vertices[f[0]]).cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]).norm();
+      const double area = 0.5 * (mesh.vertices[f[1]] - mesh.vertices[f[0]])
+                                    .cross(mesh.vertices[f[2]] - mesh.vertices[f[0]])
+                                    .norm();
       if (!(area >= 1e-14)) ++t.degenerate_faces;
     }
     for (int e = 0; e < 3; ++e) {
@@ -98,9 +100,12 @@ MeshTopology analyze_topology(const TriangleMesh& mesh) {
   }
   for (const auto& [key, use] : edges) {
     const int n = use.forward + use.backward;
-    if (n == 1) ++t.boundary_edges;
-    else if (n > 2) ++t.nonmanifold_edges;
-    else if (use.forward != 1) ++t.misoriented_edges;
+    if (n == 1)
+      ++t.boundary_edges;
+    else if (n > 2)
+      ++t.nonmanifold_edges;
+    else if (use.forward != 1)
+      ++t.misoriented_edges;
   }
   return t;
 }
@@ -120,7 +125,8 @@ MassProperties compute_mass_properties(const TriangleMesh& mesh, double mass) {
     // For a tetrahedron with a vertex at the origin: integral x_i x_j dV =
     // v/20 * (sum over vertices p_i p_j + (sum p)_i (sum p)_j).
     const Eigen::Vector3d s = a + b + c;
-    second += v / 20.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
+    second +=
+        v / 20.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
   }
   if (!(vol > 0.0))
     throw InputError("mass properties: mesh volume is " + std::to_string(vol) +

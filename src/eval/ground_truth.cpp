@@ -317,7 +317,8 @@ SceneGeometry::SceneGeometry(const std::vector<PosedMesh>& objects, bool with_ta
   tbb::parallel_for(std::size_t{0}, objects.size(), [&](std::size_t i) {
     const PosedMesh& pm = objects[i];
     try {
-      objects_[i].query = cache ? cache->get(*pm.mesh) : std::make_shared<const MeshQuery>(*pm.mesh);
+      objects_[i].query =
+          cache ? cache->get(*pm.mesh) : std::make_shared<const MeshQuery>(*pm.mesh);
     } catch (const InputError& e) {
       errors[i] = e.what();
     }

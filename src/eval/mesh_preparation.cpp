@@ -9,10 +9,10 @@
 #include <CGAL/IO/polygon_soup_io.h>
 #include <CGAL/Polygon_mesh_processing/border.h>
 #include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
-#include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
 #include <CGAL/Polygon_mesh_processing/orientation.h>
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
 #include <CGAL/Polygon_mesh_processing/repair_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/Surface_mesh_simplification/Policies/Edge_collapse/Count_stop_predicate.h>
 #include <CGAL/Surface_mesh_simplification/Policies/Edge_collapse/GarlandHeckbert_policies.h>
@@ -32,12 +32,14 @@ using SurfaceMesh = CGAL::Surface_mesh<Point>;
 namespace PMP = CGAL::Polygon_mesh_processing;
 namespace SMS = CGAL::Surface_mesh_simplification;
 
-void to_soup(const TriangleMesh& mesh, std::vector<Point>* points, std::vector<std::vector<std::size_t>>* polys) {
+void to_soup(const TriangleMesh& mesh, std::vector<Point>* points,
+             std::vector<std::vector<std::size_t>>* polys) {
   points->clear();
   polys->clear();
   for (const auto& v : mesh.vertices) points->emplace_back(v.x(), v.y(), v.z());
   for (const auto& f : mesh.faces)
-    polys->push_back({static_cast<std::size_t>(f[0]), static_cast<std::size_t>(f[1]), static_cast<std::size_t>(f[2])});
+    polys->push_back({static_cast<std::size_t>(f[0]), static_cast<std::size_t>(f[1]),
+                      static_cast<std::size_t>(f[2])});
 }
 
 TriangleMesh from_surface_mesh(const SurfaceMesh& sm) {
@@ -77,14 +79,16 @@ bool repair_to_mesh(const TriangleMesh& raw, SurfaceMesh* sm, std::vector<std::s
   }
   polys.swap(kept);
   // Welding can turn a sliver pair into two copies of one triangle (a zero-volume flap): drop both.
-  PMP::repair_polygon_soup(points, polys, CGAL::parameters::erase_all_duplicates(true).require_same_orientation(false));
+  PMP::repair_polygon_soup(
+      points, polys, CGAL::parameters::erase_all_duplicates(true).require_same_orientation(false));
   if (polys.size() != faces_before || points.size() != points_before) {
     std::ostringstream os;
     os << "soup repair: " << (points_before - points.size()) << " duplicate points merged, "
        << (faces_before - polys.size()) << " degenerate faces removed";
     repairs->push_back(os.str());
   }
-  if (!PMP::orient_polygon_soup(points, polys)) repairs->push_back("orientation needed duplicated points");
+  if (!PMP::orient_polygon_soup(points, polys))
+    repairs->push_back("orientation needed duplicated points");
   sm->clear();
   PMP::polygon_soup_to_polygon_mesh(points, polys, *sm);
   if (sm->is_empty() || !CGAL::is_triangle_mesh(*sm)) return false;
@@ -132,7 +136,8 @@ TriangleMesh read_raw_mesh(const std::string& path) {
   for (const auto& poly : polys) {
     if (poly.size() < 3) continue;
     for (std::size_t i = 1; i + 1 < poly.size(); ++i)
-      mesh.faces.push_back({static_cast<int>(poly[0]), static_cast<int>(poly[i]), static_cast<int>(poly[i + 1])});
+      mesh.faces.push_back(
+          {static_cast<int>(poly[0]), static_cast<int>(poly[i]), static_cast<int>(poly[i + 1])});
   }
   for (const auto& f : mesh.faces)
     for (int i : f)
@@ -155,28 +160,33 @@ PreparedMesh prepare_mesh(const TriangleMesh& raw, const std::string& name,
     out.render = from_surface_mesh(sm);
   } else {
     out.repairs.push_back("not closed/manifold after repair: render mesh alpha-wrapped");
-    SurfaceMesh wrap = alpha_wrap(raw, diag * options.wrap_alpha_relative / 4.0, diag * options.wrap_offset_relative);
+    SurfaceMesh wrap = alpha_wrap(raw, diag * options.wrap_alpha_relative / 4.0,
+                                  diag * options.wrap_offset_relative);
     out.render = from_surface_mesh(wrap);
     const MeshTopology t = analyze_topology(out.render);
     if (!t.valid() || !(out.render.signed_volume() > 0))
-      throw InputError(name + ": mesh cannot be repaired into a closed manifold (" + t.describe() + ")");
+      throw InputError(name + ": mesh cannot be repaired into a closed manifold (" + t.describe() +
+                       ")");
   }
 
   // Collision mesh: a watertight wrap removes scan tunnels and self-intersections, then decimation.
-  SurfaceMesh wrap = alpha_wrap(out.render, diag * options.wrap_alpha_relative, diag * options.wrap_offset_relative);
+  SurfaceMesh wrap = alpha_wrap(out.render, diag * options.wrap_alpha_relative,
+                                diag * options.wrap_offset_relative);
   if (static_cast<int>(wrap.number_of_faces()) > options.max_collision_faces) {
     // A closed triangle mesh has E = 1.5 F.
     const std::size_t edges = static_cast<std::size_t>(options.max_collision_faces) * 3 / 2;
     using GH = SMS::GarlandHeckbert_plane_policies<SurfaceMesh, Kernel>;
     GH gh(wrap);
     SMS::Count_stop_predicate<SurfaceMesh> stop(edges);
-    SMS::edge_collapse(wrap, stop, CGAL::parameters::get_cost(gh.get_cost()).get_placement(gh.get_placement()));
+    SMS::edge_collapse(wrap, stop,
+                       CGAL::parameters::get_cost(gh.get_cost()).get_placement(gh.get_placement()));
     wrap.collect_garbage();
   }
   out.collision = from_surface_mesh(wrap);
   const MeshTopology t = analyze_topology(out.collision);
   if (!t.valid() || !(out.collision.signed_volume() > 0))
-    throw InputError(name + ": collision mesh is not a closed manifold after simplification (" + t.describe() + ")");
+    throw InputError(name + ": collision mesh is not a closed manifold after simplification (" +
+                     t.describe() + ")");
   if (static_cast<int>(out.collision.faces.size()) > options.max_collision_faces)
     throw InputError(name + ": collision mesh has " + std::to_string(out.collision.faces.size()) +
                      " faces, more than " + std::to_string(options.max_collision_faces));
@@ -189,7 +199,9 @@ PreparedMesh prepare_mesh(const TriangleMesh& raw, const std::string& name,
 std::vector<RawObject> read_raw_object_list(const std::string& dir) {
   const std::string path = dir + "/objects.json";
   std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open (a list of id, name, file, mass_kg per object is required)");
+  if (!in)
+    throw InputError(path +
+                     ": cannot open (a list of id, name, file, mass_kg per object is required)");
   nlohmann::json root;
   try {
     root = nlohmann::json::parse(in);
@@ -202,7 +214,8 @@ std::vector<RawObject> read_raw_object_list(const std::string& dir) {
     const auto& o = root[i];
     const std::string where = path + ": [" + std::to_string(i) + "]";
     for (const char* key : {"id", "name", "file"})
-      if (!o.contains(key) || !o[key].is_string()) throw InputError(where + ": field '" + key + "' must be a string");
+      if (!o.contains(key) || !o[key].is_string())
+        throw InputError(where + ": field '" + key + "' must be a string");
     if (!o.contains("mass_kg") || !o["mass_kg"].is_number() || !(o["mass_kg"].get<double>() > 0))
       throw InputError(where + ": field 'mass_kg' must be a positive number");
     RawObject r;
@@ -214,8 +227,8 @@ std::vector<RawObject> read_raw_object_list(const std::string& dir) {
       for (int k = 0; k < 3; ++k) r.color[k] = o["mean_rgb"][k].get<double>();
     r.source = o["file"].get<std::string>();
     if (o.contains("source") && o["source"].is_object() && o["source"].contains("repo"))
-      r.source = o["source"]["repo"].get<std::string>() + "@" + o["source"].value("commit", "") + ":" +
-                 o["source"].value("mesh", "");
+      r.source = o["source"]["repo"].get<std::string>() + "@" + o["source"].value("commit", "") +
+                 ":" + o["source"].value("mesh", "");
     out.push_back(r);
   }
   return out;

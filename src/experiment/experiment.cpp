@@ -17,24 +17,24 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <utility>
 #include <set>
 #include <sstream>
 #include <unordered_set>
+#include <utility>
 
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
+#include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/grasp/grasp_detector.hpp"
+#include "nbvgrasp/loop/trial.hpp"
 #include "nbvgrasp/perception/detector.hpp"
 #include "nbvgrasp/planning/policy.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/sim/physics_backend.hpp"
 #include "nbvgrasp/sim/scene_generator.hpp"
-#include "nbvgrasp/loop/trial.hpp"
 #include "worker_processes.hpp"
 
 namespace nbvgrasp::experiment {
@@ -46,8 +46,8 @@ using loop::trial_result_to_json;
 using loop::TrialOptions;
 using loop::TrialResult;
 using sim::backend_names;
-using sim::PhysicsBackend;
 using sim::load_scene;
+using sim::PhysicsBackend;
 using sim::read_results_file;
 using sim::ResultsFile;
 using sim::SceneGenerator;
@@ -66,7 +66,9 @@ std::string join(const std::vector<std::string>& items, const std::string& sep) 
 class SpecParser {
  public:
   SpecParser(std::string source, std::string base_dir, std::string data_dir)
-      : source_(std::move(source)), base_dir_(std::move(base_dir)), data_dir_(std::move(data_dir)) {}
+      : source_(std::move(source)),
+        base_dir_(std::move(base_dir)),
+        data_dir_(std::move(data_dir)) {}
 
   ExperimentSpec parse(const std::string& text) {
     YAML::Node loaded;
@@ -76,17 +78,21 @@ class SpecParser {
       fail("", "invalid YAML at line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
     }
     const YAML::Node& root = loaded;  // const: lookups of absent keys must not insert them
-    if (!root.IsMap()) fail("", "expected a mapping at the top level (experiment, policies, scenes, ...)");
+    if (!root.IsMap())
+      fail("", "expected a mapping at the top level (experiment, policies, scenes, ...)");
     check_keys(root, "",
-               {"experiment", "description", "base_config", "backend", "overrides", "policies", "scenes",
-                "trial_seeds", "sweeps", "sweep_mode", "metrics"});
+               {"experiment", "description", "base_config", "backend", "overrides", "policies",
+                "scenes", "trial_seeds", "sweeps", "sweep_mode", "metrics"});
     ExperimentSpec spec;
     spec.source = source_;
     spec.name = require_string(root, "experiment");
-    if (spec.name.empty() || spec.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                                         "0123456789-_.") != std::string::npos ||
+    if (spec.name.empty() ||
+        spec.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                    "0123456789-_.") != std::string::npos ||
         spec.name[0] == '.')
-      fail("experiment", "'" + spec.name + "' must be letters, digits, '-', '_' or '.' (it names the output file)");
+      fail("experiment",
+           "'" + spec.name +
+               "' must be letters, digits, '-', '_' or '.' (it names the output file)");
     if (root["description"]) spec.description = scalar(root["description"], "description");
 
     // Base config, then the overrides in the order listed.
@@ -117,7 +123,8 @@ class SpecParser {
     if (spec.backend.empty()) fail("backend", "must not be empty");
 
     const YAML::Node& policies = require(root, "policies");
-    if (!policies.IsSequence() || policies.size() == 0) fail("policies", "expected a non-empty list of policy names");
+    if (!policies.IsSequence() || policies.size() == 0)
+      fail("policies", "expected a non-empty list of policy names");
     for (std::size_t i = 0; i < policies.size(); ++i) {
       const std::string p = scalar(policies[i], "policies[" + std::to_string(i) + "]");
       if (std::find(spec.policies.begin(), spec.policies.end(), p) != spec.policies.end())
@@ -135,16 +142,22 @@ class SpecParser {
 
     if (root["metrics"]) {
       const std::string m = scalar(root["metrics"], "metrics");
-      if (m == "true") spec.metrics = true;
-      else if (m == "false") spec.metrics = false;
-      else fail("metrics", "'" + m + "' is not true or false");
+      if (m == "true")
+        spec.metrics = true;
+      else if (m == "false")
+        spec.metrics = false;
+      else
+        fail("metrics", "'" + m + "' is not true or false");
     }
 
     if (root["sweep_mode"]) {
       const std::string m = scalar(root["sweep_mode"], "sweep_mode");
-      if (m == "product") spec.sweep_mode = SweepMode::kProduct;
-      else if (m == "separate") spec.sweep_mode = SweepMode::kSeparate;
-      else fail("sweep_mode", "'" + m + "' is not one of product, separate");
+      if (m == "product")
+        spec.sweep_mode = SweepMode::kProduct;
+      else if (m == "separate")
+        spec.sweep_mode = SweepMode::kSeparate;
+      else
+        fail("sweep_mode", "'" + m + "' is not one of product, separate");
     }
     if (root["sweeps"]) {
       const YAML::Node& s = root["sweeps"];
@@ -154,7 +167,8 @@ class SpecParser {
         sweep.key = kv.first.as<std::string>();
         const std::string field = "sweeps." + sweep.key;
         check_assignable(sweep.key, field);
-        if (!kv.second.IsSequence() || kv.second.size() == 0) fail(field, "expected a non-empty list of values");
+        if (!kv.second.IsSequence() || kv.second.size() == 0)
+          fail(field, "expected a non-empty list of values");
         for (std::size_t i = 0; i < kv.second.size(); ++i) {
           const std::string f = field + "[" + std::to_string(i) + "]";
           const std::string value = value_text(kv.second[i], f);
@@ -185,12 +199,14 @@ class SpecParser {
     return (fs::path(base_dir_) / path).lexically_normal().string();
   }
 
-  void check_keys(const YAML::Node& node, const std::string& where, const std::vector<std::string>& known) const {
+  void check_keys(const YAML::Node& node, const std::string& where,
+                  const std::vector<std::string>& known) const {
     for (const auto& kv : node) {
       const std::string key = kv.first.as<std::string>();
       if (std::find(known.begin(), known.end(), key) == known.end())
-        fail(where.empty() ? key : where + "." + key,
-             "unknown key '" + key + "'" + (where.empty() ? "" : " in " + where) + "; known keys: " + join(known, ", "));
+        fail(where.empty() ? key : where + "." + key, "unknown key '" + key + "'" +
+                                                          (where.empty() ? "" : " in " + where) +
+                                                          "; known keys: " + join(known, ", "));
     }
   }
 
@@ -208,12 +224,14 @@ class SpecParser {
     return scalar(require(node, key), key);
   }
 
-  // A config value as override text: scalars as written, sequences (workspace.origin) in flow style.
+  // A config value as override text: scalars as written, sequences (workspace.origin) in flow
+  // style.
   std::string value_text(const YAML::Node& node, const std::string& field) const {
     if (node.IsScalar()) return node.as<std::string>();
     if (node.IsSequence()) {
       std::vector<std::string> items;
-      for (std::size_t i = 0; i < node.size(); ++i) items.push_back(scalar(node[i], field + "[" + std::to_string(i) + "]"));
+      for (std::size_t i = 0; i < node.size(); ++i)
+        items.push_back(scalar(node[i], field + "[" + std::to_string(i) + "]"));
       return "[" + join(items, ", ") + "]";
     }
     fail(field, "expected a value or a list of numbers");
@@ -224,7 +242,8 @@ class SpecParser {
     if (key == "physics.backend") fail(field, "set the engine with the top-level 'backend' key");
     const auto keys = config_keys();
     if (std::find(keys.begin(), keys.end(), key) == keys.end())
-      fail(field, "unknown config key '" + key + "' (expected section.key as in data/configs/paper.yaml)");
+      fail(field,
+           "unknown config key '" + key + "' (expected section.key as in data/configs/paper.yaml)");
   }
 
   std::uint64_t seed_value(const YAML::Node& node, const std::string& field) const {
@@ -238,7 +257,8 @@ class SpecParser {
   }
 
   // A list of seeds, or {from: a, to: b} (inclusive).
-  std::vector<std::uint64_t> seed_list(const YAML::Node& node, const std::string& field, bool allow_scene) const {
+  std::vector<std::uint64_t> seed_list(const YAML::Node& node, const std::string& field,
+                                       bool allow_scene) const {
     std::vector<std::uint64_t> out;
     if (node.IsSequence()) {
       if (node.size() == 0) fail(field, "expected a non-empty list of seeds");
@@ -255,15 +275,19 @@ class SpecParser {
       check_keys(node, field, {"from", "to"});
       const std::uint64_t from = seed_value(require_in(node, "from", field), field + ".from");
       const std::uint64_t to = seed_value(require_in(node, "to", field), field + ".to");
-      if (to < from) fail(field, "to (" + std::to_string(to) + ") is below from (" + std::to_string(from) + ")");
-      if (to - from >= kMaxSeedRange) fail(field, "more than " + std::to_string(kMaxSeedRange) + " seeds");
+      if (to < from)
+        fail(field, "to (" + std::to_string(to) + ") is below from (" + std::to_string(from) + ")");
+      if (to - from >= kMaxSeedRange)
+        fail(field, "more than " + std::to_string(kMaxSeedRange) + " seeds");
       for (std::uint64_t s = from; s <= to; ++s) out.push_back(s);
       return out;
     }
-    fail(field, std::string("expected a list of seeds or {from: a, to: b}") + (allow_scene ? " or 'scene'" : ""));
+    fail(field, std::string("expected a list of seeds or {from: a, to: b}") +
+                    (allow_scene ? " or 'scene'" : ""));
   }
 
-  const YAML::Node require_in(const YAML::Node& node, const std::string& key, const std::string& field) const {
+  const YAML::Node require_in(const YAML::Node& node, const std::string& key,
+                              const std::string& field) const {
     if (!node[key]) fail(field + "." + key, "missing (required)");
     return node[key];
   }
@@ -271,15 +295,18 @@ class SpecParser {
   void parse_scenes(const YAML::Node& node, SceneSource* out) const {
     if (!node.IsMap()) fail("scenes", "expected a mapping with 'files' or 'generate'");
     check_keys(node, "scenes", {"files", "generate"});
-    if (node["files"] && node["generate"]) fail("scenes", "give either 'files' or 'generate', not both");
+    if (node["files"] && node["generate"])
+      fail("scenes", "give either 'files' or 'generate', not both");
     if (node["files"]) {
       const YAML::Node& f = node["files"];
-      if (!f.IsSequence() || f.size() == 0) fail("scenes.files", "expected a non-empty list of scene files");
+      if (!f.IsSequence() || f.size() == 0)
+        fail("scenes.files", "expected a non-empty list of scene files");
       for (std::size_t i = 0; i < f.size(); ++i)
         out->files.push_back(resolve(scalar(f[i], "scenes.files[" + std::to_string(i) + "]")));
       return;
     }
-    if (!node["generate"]) fail("scenes", "give 'files' (a list of scene JSON files) or 'generate'");
+    if (!node["generate"])
+      fail("scenes", "give 'files' (a list of scene JSON files) or 'generate'");
     const YAML::Node& g = node["generate"];
     if (!g.IsMap()) fail("scenes.generate", "expected a mapping with kind and seeds");
     check_keys(g, "scenes.generate", {"kind", "seeds"});
@@ -287,7 +314,8 @@ class SpecParser {
     if (g["kind"]) out->kind = scalar(g["kind"], "scenes.generate.kind");
     if (out->kind != "packed" && out->kind != "pile")
       fail("scenes.generate.kind", "'" + out->kind + "' is not one of packed, pile");
-    out->seeds = seed_list(require_in(g, "seeds", "scenes.generate"), "scenes.generate.seeds", false);
+    out->seeds =
+        seed_list(require_in(g, "seeds", "scenes.generate"), "scenes.generate.seeds", false);
   }
 
   std::string source_;
@@ -330,12 +358,14 @@ std::string canonical_value(const Config& config, const std::string& key) {
 
 void check_key_part(const std::string& text, const std::string& what, const std::string& source) {
   if (text.empty() || text.find_first_of("|=\n") != std::string::npos)
-    throw InputError(source + ": " + what + " '" + text + "' is empty or contains '|', '=' or a newline "
+    throw InputError(source + ": " + what + " '" + text +
+                     "' is empty or contains '|', '=' or a newline "
                      "(it is part of the trial key)");
 }
 
-void check_registered(const std::string& name, const std::vector<std::string>& known, const std::string& what,
-                      const std::string& field, const std::string& source, const std::string& hint) {
+void check_registered(const std::string& name, const std::vector<std::string>& known,
+                      const std::string& what, const std::string& field, const std::string& source,
+                      const std::string& hint) {
   if (std::find(known.begin(), known.end(), name) != known.end()) return;
   throw ConfigError(source + ": " + field + ": unknown " + what + " '" + name + "' (registered: " +
                     (known.empty() ? "none; " + hint : join(known, ", ")) + ")");
@@ -371,17 +401,18 @@ nlohmann::ordered_json record_head(const ExperimentSpec& spec, const TrialSpec& 
   return rec;
 }
 
-std::string trial_record(const ExperimentSpec& spec, const TrialSpec& t, const std::string& trial_json) {
+std::string trial_record(const ExperimentSpec& spec, const TrialSpec& t,
+                         const std::string& trial_json) {
   nlohmann::ordered_json rec = record_head(spec, t);
   const nlohmann::ordered_json body = nlohmann::ordered_json::parse(trial_json);
   for (auto it = body.begin(); it != body.end(); ++it) rec[it.key()] = it.value();
   return dump(rec);
 }
 
-// A trial that threw instead of returning a record: kept, so that the failure is visible in the report
-// and a rerun does not retry it silently (delete the line to retry).
-std::string error_record(const ExperimentSpec& spec, const TrialSpec& t, const std::string& scene_name,
-                         const std::string& message) {
+// A trial that threw instead of returning a record: kept, so that the failure is visible in the
+// report and a rerun does not retry it silently (delete the line to retry).
+std::string error_record(const ExperimentSpec& spec, const TrialSpec& t,
+                         const std::string& scene_name, const std::string& message) {
   nlohmann::ordered_json rec = record_head(spec, t);
   rec["scene"] = scene_name;
   rec["seed"] = t.seed;
@@ -396,7 +427,8 @@ std::string error_record(const ExperimentSpec& spec, const TrialSpec& t, const s
   return dump(rec);
 }
 
-// Output files of this experiment in `dir` whose finished keys count: <name>.jsonl and every shard file.
+// Output files of this experiment in `dir` whose finished keys count: <name>.jsonl and every shard
+// file.
 std::vector<std::string> experiment_files(const std::string& dir, const std::string& name) {
   std::vector<std::string> out;
   std::error_code ec;
@@ -405,7 +437,8 @@ std::vector<std::string> experiment_files(const std::string& dir, const std::str
   const std::string shard_prefix = name + ".shard-";
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string f = entry.path().filename().string();
-    const bool is_shard = f.size() > shard_prefix.size() + 6 && f.compare(0, shard_prefix.size(), shard_prefix) == 0 &&
+    const bool is_shard = f.size() > shard_prefix.size() + 6 &&
+                          f.compare(0, shard_prefix.size(), shard_prefix) == 0 &&
                           f.compare(f.size() - 6, 6, ".jsonl") == 0;
     if (f == plain || is_shard) out.push_back(entry.path().string());
   }
@@ -413,8 +446,8 @@ std::vector<std::string> experiment_files(const std::string& dir, const std::str
   return out;
 }
 
-// Scene generation of `scenes.generate`: the generator's defaults (4-8 objects, >= 70 % occlusion, ODE
-// settling) with the spec's kind.
+// Scene generation of `scenes.generate`: the generator's defaults (4-8 objects, >= 70 % occlusion,
+// ODE settling) with the spec's kind.
 SceneGeneratorOptions generator_options(const ExperimentSpec& spec) {
   SceneGeneratorOptions o;
   o.kind = spec.scenes.kind;
@@ -447,7 +480,8 @@ ExpandedExperiment expand_experiment(const ExperimentSpec& spec, const ObjectCat
   // Scenes.
   std::set<std::string> ids;
   if (spec.scenes.generated) {
-    SceneGenerator check(catalog, spec.base, generator_options(spec));  // bad options fail here, not per trial
+    SceneGenerator check(catalog, spec.base,
+                         generator_options(spec));  // bad options fail here, not per trial
     for (const std::uint64_t seed : spec.scenes.seeds) {
       SceneRef ref;
       ref.id = spec.scenes.kind + "-" + std::to_string(seed);
@@ -472,7 +506,8 @@ ExpandedExperiment expand_experiment(const ExperimentSpec& spec, const ObjectCat
     check_key_part(ref.id, "scene name of " + file, src);
     if (!ids.insert(ref.id).second)
       throw InputError(src + ": scenes.files[" + std::to_string(i) + "]: scene name '" + ref.id +
-                       "' is used by an earlier file; scene names must be unique (they are part of the trial key)");
+                       "' is used by an earlier file; scene names must be unique (they are part of "
+                       "the trial key)");
     ex.scenes.push_back(ref);
     ex.loaded_scenes.push_back(std::move(scene));
   }
@@ -511,7 +546,8 @@ ExpandedExperiment expand_experiment(const ExperimentSpec& spec, const ObjectCat
     const std::string& policy = spec.policies[pi];
     const std::string pfield = "policies[" + std::to_string(pi) + "]";
     check_key_part(policy, "policy", src);
-    check_registered(policy, policies, "policy", pfield, src, "call planning::register_builtin_policies() first");
+    check_registered(policy, policies, "policy", pfield, src,
+                     "call planning::register_builtin_policies() first");
     for (const auto& combo : combos) {
       Config config = spec.base;
       config.physics.backend = spec.backend;
@@ -530,8 +566,8 @@ ExpandedExperiment expand_experiment(const ExperimentSpec& spec, const ObjectCat
       }
       check_registered(config.detector.name, detectors, "detector", "detector.name", src,
                        "call perception::register_builtin_detectors() first");
-      check_registered(config.grasp.detector, grasp_detectors, "grasp detector", "grasp.detector", src,
-                       "call grasp::register_builtin_grasp_detectors() first");
+      check_registered(config.grasp.detector, grasp_detectors, "grasp detector", "grasp.detector",
+                       src, "call grasp::register_builtin_grasp_detectors() first");
       std::vector<std::pair<std::string, std::string>> sweep;
       std::string prefix = "policy=" + policy;
       for (const Sweep& s : spec.sweeps) {
@@ -541,11 +577,13 @@ ExpandedExperiment expand_experiment(const ExperimentSpec& spec, const ObjectCat
       }
       for (std::size_t si = 0; si < ex.scenes.size(); ++si) {
         const std::vector<std::uint64_t> seeds =
-            spec.trial_seeds.empty() ? std::vector<std::uint64_t>{ex.scenes[si].seed} : spec.trial_seeds;
+            spec.trial_seeds.empty() ? std::vector<std::uint64_t>{ex.scenes[si].seed}
+                                     : spec.trial_seeds;
         for (const std::uint64_t seed : seeds) {
           TrialSpec t;
           t.key = prefix + "|scene=" + ex.scenes[si].id + "|seed=" + std::to_string(seed);
-          if (!keys.insert(t.key).second) continue;  // identical trial from another sweep combination
+          if (!keys.insert(t.key).second)
+            continue;  // identical trial from another sweep combination
           t.index = index++;
           t.policy = policy;
           t.sweep = sweep;
@@ -577,10 +615,11 @@ Shard parse_shard(const std::string& text) {
   return s;
 }
 
-std::string experiment_output_path(const std::string& out_dir, const std::string& name, const Shard& shard) {
+std::string experiment_output_path(const std::string& out_dir, const std::string& name,
+                                   const Shard& shard) {
   const std::string file = shard.count == 1 ? name + ".jsonl"
-                                            : name + ".shard-" + std::to_string(shard.index) + "-of-" +
-                                                  std::to_string(shard.count) + ".jsonl";
+                                            : name + ".shard-" + std::to_string(shard.index) +
+                                                  "-of-" + std::to_string(shard.count) + ".jsonl";
   return (fs::path(out_dir) / file).string();
 }
 
@@ -592,16 +631,21 @@ namespace {
 // generate it (the same bytes, from its seed) and the atomic rename keeps one file.
 class SceneProvider {
  public:
-  SceneProvider(const ExperimentSpec& spec, const ExpandedExperiment& ex, const ObjectCatalog& catalog,
-                const std::string& out_dir)
-      : spec_(spec), ex_(ex), catalog_(catalog), dir_(out_dir + "/scenes"), slots_(ex.scenes.size()) {
+  SceneProvider(const ExperimentSpec& spec, const ExpandedExperiment& ex,
+                const ObjectCatalog& catalog, const std::string& out_dir)
+      : spec_(spec),
+        ex_(ex),
+        catalog_(catalog),
+        dir_(out_dir + "/scenes"),
+        slots_(ex.scenes.size()) {
     // One generator for the run (per worker process): its search-tree cache is then built once,
     // not once per scene.
     if (spec.scenes.generated)
       generator_ = std::make_unique<SceneGenerator>(catalog, spec.base, generator_options(spec));
   }
 
-  /// The scene of trial scene index i; throws the generator's error (recorded as that trial's error).
+  /// The scene of trial scene index i; throws the generator's error (recorded as that trial's
+  /// error).
   const Scene& get(std::size_t i) {
     if (!spec_.scenes.generated) return ex_.loaded_scenes[i];
     Slot& slot = slots_[i];
@@ -632,7 +676,8 @@ class SceneProvider {
     Scene scene = generator_->generate(ref.seed).scene;
     std::error_code ec;
     fs::create_directories(dir_, ec);
-    const std::string tmp = path + ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(ref.seed);
+    const std::string tmp =
+        path + ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(ref.seed);
     save_scene(tmp, scene);
     fs::rename(tmp, path, ec);  // atomic: a killed run never leaves half a scene behind
     if (ec) throw InputError(path + ": cannot store the generated scene: " + ec.message());
@@ -654,9 +699,11 @@ class SceneProvider {
 
 ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog& catalog,
                                  const robot::PandaModel& robot, const ExperimentOptions& options) {
-  if (options.jobs < 1) throw InputError("--jobs " + std::to_string(options.jobs) + ": must be at least 1");
+  if (options.jobs < 1)
+    throw InputError("--jobs " + std::to_string(options.jobs) + ": must be at least 1");
   if (options.out_dir.empty()) throw InputError("--out: an output folder is required");
-  if (options.shard.count < 1 || options.shard.index < 1 || options.shard.index > options.shard.count)
+  if (options.shard.count < 1 || options.shard.index < 1 ||
+      options.shard.index > options.shard.count)
     throw InputError("--shard: expected 1 <= k <= N");
   auto note = [&](const std::string& m) {
     if (options.on_message) options.on_message(m);
@@ -695,10 +742,12 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
         if (::ftruncate(fd, static_cast<off_t>(rf.valid_bytes)) != 0)
           throw InputError(path + ": cannot truncate the torn last line: " + errno_text());
         summary.repaired = true;
-        note("repaired " + path + ": removed a torn last line (" + std::to_string(rf.torn_text.size()) +
+        note("repaired " + path + ": removed a torn last line (" +
+             std::to_string(rf.torn_text.size()) +
              " bytes, an interrupted write); its trial runs again");
       } else {
-        note("note: " + file + " ends in an incomplete line (still being written, or interrupted); ignored here");
+        note("note: " + file +
+             " ends in an incomplete line (still being written, or interrupted); ignored here");
       }
     }
     for (const std::string& line : rf.lines) {
@@ -711,24 +760,29 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
         continue;
       }
       if (!done.insert(it->get<std::string>()).second)
-        note("warning: " + file + ": key '" + it->get<std::string>() + "' is recorded more than once");
+        note("warning: " + file + ": key '" + it->get<std::string>() +
+             "' is recorded more than once");
     }
   }
   if (foreign > 0)
-    note("note: " + std::to_string(foreign) + " record(s) in " + options.out_dir +
-         " do not belong to the trials of this spec (an earlier version of it?); kept, not counted");
+    note(
+        "note: " + std::to_string(foreign) + " record(s) in " + options.out_dir +
+        " do not belong to the trials of this spec (an earlier version of it?); kept, not counted");
 
   std::vector<const TrialSpec*> pending;
   for (const auto& t : ex.trials) {
     if (!options.shard.contains(t.index)) continue;
     ++summary.shard_trials;
-    if (done.count(t.key)) ++summary.skipped;
-    else pending.push_back(&t);
+    if (done.count(t.key))
+      ++summary.skipped;
+    else
+      pending.push_back(&t);
   }
   if (options.limit && pending.size() > *options.limit) pending.resize(*options.limit);
   if (summary.skipped > 0)
-    note("resuming: " + std::to_string(summary.skipped) + " of " + std::to_string(summary.shard_trials) +
-         " trials of this shard are already in " + options.out_dir);
+    note("resuming: " + std::to_string(summary.skipped) + " of " +
+         std::to_string(summary.shard_trials) + " trials of this shard are already in " +
+         options.out_dir);
 
   SceneProvider scenes(spec, ex, catalog, options.out_dir);
   eval::MeshQueryCache mesh_cache;
@@ -767,25 +821,32 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
     if (!write_error.empty()) return;
     try {
       write_all(fd, line + "\n", path);
-      if (options.fsync && ::fsync(fd) != 0) throw InputError(path + ": fsync failed: " + errno_text());
+      if (options.fsync && ::fsync(fd) != 0)
+        throw InputError(path + ": fsync failed: " + errno_text());
     } catch (const Error& e) {
       write_error = e.what();
       return;
     }
     ++summary.run;
     ++progress.done;
-    if (outcome == "success") ++progress.success;
-    else if (outcome == "abort") ++progress.abort;
-    else if (outcome == "grasp-failure") ++progress.grasp_failure;
-    else if (outcome == "physics-error") ++progress.physics_error;
-    else ++progress.error;
+    if (outcome == "success")
+      ++progress.success;
+    else if (outcome == "abort")
+      ++progress.abort;
+    else if (outcome == "grasp-failure")
+      ++progress.grasp_failure;
+    else if (outcome == "physics-error")
+      ++progress.physics_error;
+    else
+      ++progress.error;
     progress.last_key = t.key;
     progress.last_outcome = outcome;
-    progress.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    progress.elapsed_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (options.on_progress) options.on_progress(progress);
   };
-  const int jobs = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(options.jobs),
-                                                          std::max<std::size_t>(pending.size(), 1)));
+  const int jobs = static_cast<int>(std::min<std::size_t>(
+      static_cast<std::size_t>(options.jobs), std::max<std::size_t>(pending.size(), 1)));
   if (jobs <= 1) {
     while (const auto i = take()) {
       const auto [line, outcome] = run_one(*pending[*i]);

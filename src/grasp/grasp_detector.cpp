@@ -65,8 +65,9 @@ std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name,
     if (known.empty()) known = "none (call register_builtin_grasp_detectors() first)";
     std::string hint;
     if (name == "vgn" && !vgn_available())
-      hint = "; 'vgn' needs LibTorch: install libtorch-dev (scripts/install-deps.sh) and "
-             "reconfigure with -DNBVGRASP_WITH_TORCH=ON";
+      hint =
+          "; 'vgn' needs LibTorch: install libtorch-dev (scripts/install-deps.sh) and "
+          "reconfigure with -DNBVGRASP_WITH_TORCH=ON";
     throw NotFoundError("unknown grasp detector '" + name +
                         "' (grasp.detector); registered: " + known + hint);
   }

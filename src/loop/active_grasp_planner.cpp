@@ -21,14 +21,18 @@ double ms_between(Clock::time_point a, Clock::time_point b) {
 
 const char* to_string(TickResult::Decision decision) {
   switch (decision) {
-    case TickResult::Decision::kMove: return "move";
-    case TickResult::Decision::kGrasp: return "grasp";
-    case TickResult::Decision::kAbort: return "abort";
+    case TickResult::Decision::kMove:
+      return "move";
+    case TickResult::Decision::kGrasp:
+      return "grasp";
+    case TickResult::Decision::kAbort:
+      return "abort";
   }
   return "unknown";
 }
 
-ActiveGraspPlanner::ActiveGraspPlanner(const Config& config, std::string target_class, std::uint64_t seed)
+ActiveGraspPlanner::ActiveGraspPlanner(const Config& config, std::string target_class,
+                                       std::uint64_t seed)
     : config_(config),
       target_class_(std::move(target_class)),
       grid_(config.grid()),
@@ -83,7 +87,8 @@ bool ActiveGraspPlanner::excluded(const planning::ViewCandidate& c) const {
   return false;
 }
 
-TickResult ActiveGraspPlanner::tick(const Pose& T_world_camera, const GraspReachability& reachable) {
+TickResult ActiveGraspPlanner::tick(const Pose& T_world_camera,
+                                    const GraspReachability& reachable) {
   TickResult out;
   out.tick = ++ticks_;
   out.T_world_camera = T_world_camera;

@@ -9,23 +9,26 @@
 
 namespace nbvgrasp::loop {
 
-ArmGraspReachability::ArmGraspReachability(const robot::PandaModel& model, const ExecutionConfig& execution)
+ArmGraspReachability::ArmGraspReachability(const robot::PandaModel& model,
+                                           const ExecutionConfig& execution)
     : model_(model), execution_(execution) {
   for (int i = 1; i <= 7; ++i)
-    link_radius_ = std::max(link_radius_, model.description().link_radius("link" + std::to_string(i)));
+    link_radius_ =
+        std::max(link_radius_, model.description().link_radius("link" + std::to_string(i)));
 }
 
 bool ArmGraspReachability::arm_clears_table(const robot::Joints& q) const {
   constexpr double kClearance = 0.005;
   const std::array<Pose, 8> frames = model_.link_poses(q);
   for (std::size_t i = 1; i < frames.size(); ++i)
-    if (std::min(frames[i - 1].translation().z(), frames[i].translation().z()) < link_radius_ + kClearance)
+    if (std::min(frames[i - 1].translation().z(), frames[i].translation().z()) <
+        link_radius_ + kClearance)
       return false;
   return true;
 }
 
-std::vector<grasp::Grasp> ArmGraspReachability::operator()(const robot::Joints& q_now,
-                                                           const std::vector<grasp::Grasp>& valid) const {
+std::vector<grasp::Grasp> ArmGraspReachability::operator()(
+    const robot::Joints& q_now, const std::vector<grasp::Grasp>& valid) const {
   std::vector<grasp::Grasp> out;
   robot::IkOptions o;
   o.seed = 0;

@@ -13,7 +13,9 @@ nlohmann::json pose_json(const Pose& T) {
 
 nlohmann::json box_json(const VoxelBox& b) {
   if (b.empty()) return nullptr;
-  return {{"lo", {b.lo.x(), b.lo.y(), b.lo.z()}}, {"hi", {b.hi.x(), b.hi.y(), b.hi.z()}}, {"voxels", b.count()}};
+  return {{"lo", {b.lo.x(), b.lo.y(), b.lo.z()}},
+          {"hi", {b.hi.x(), b.hi.y(), b.hi.z()}},
+          {"voxels", b.count()}};
 }
 
 }  // namespace
@@ -36,8 +38,10 @@ std::string trial_result_to_json(const TrialResult& r) {
   j["target_settled"] = pose_json(r.T_world_target_settled);
   j["given_box"] = r.given_box ? box_json(*r.given_box) : nlohmann::json(nullptr);
   if (r.grasp_executed) {
-    j["grasp"] = {{"pose", pose_json(r.grasp_pose)}, {"width", r.grasp_width}, {"quality", r.grasp_quality}};
-    if (r.grasp_outcome) j["grasp_outcome"] = nlohmann::json::parse(sim::grasp_outcome_to_json(*r.grasp_outcome));
+    j["grasp"] = {
+        {"pose", pose_json(r.grasp_pose)}, {"width", r.grasp_width}, {"quality", r.grasp_quality}};
+    if (r.grasp_outcome)
+      j["grasp_outcome"] = nlohmann::json::parse(sim::grasp_outcome_to_json(*r.grasp_outcome));
   } else {
     j["grasp"] = nullptr;
   }
@@ -67,7 +71,9 @@ std::string trial_result_to_json(const TrialResult& r) {
     jv["best_quality"] = v.best_quality;
     jv["stability_support"] = v.stability_support;
     if (v.target >= 0) {
-      jv["x_d"] = {{"candidate", v.target}, {"index", v.target_index}, {"pose", pose_json(v.T_world_target)},
+      jv["x_d"] = {{"candidate", v.target},
+                   {"index", v.target_index},
+                   {"pose", pose_json(v.T_world_target)},
                    {"replanned", v.replanned}};
     } else {
       jv["x_d"] = nullptr;

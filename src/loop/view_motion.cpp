@@ -29,7 +29,8 @@ robot::CartesianControllerOptions controller_options(const Config& config) {
 
 }  // namespace
 
-ViewMotion::ViewMotion(const robot::PandaModel& believed, const Config& config, double control_period)
+ViewMotion::ViewMotion(const robot::PandaModel& believed, const Config& config,
+                       double control_period)
     : believed_(believed),
       center_(config.workspace.center()),
       linear_velocity_(config.motion.linear_velocity),
@@ -39,7 +40,8 @@ ViewMotion::ViewMotion(const robot::PandaModel& believed, const Config& config, 
 
 bool ViewMotion::at(const robot::Joints& q, const Pose& target) const {
   const Pose now = believed_.forward(q, robot::Frame::kCamera);
-  return translation_distance(now, target) < 0.002 && rotation_distance(now, target) < deg_to_rad(1.0);
+  return translation_distance(now, target) < 0.002 &&
+         rotation_distance(now, target) < deg_to_rad(1.0);
 }
 
 void ViewMotion::set_target(const Pose& target, const robot::Joints& q) {
@@ -52,7 +54,8 @@ void ViewMotion::set_target(const Pose& target, const robot::Joints& q) {
   }
   const Pose start = believed_.forward(q, robot::Frame::kCamera);
   arc_.emplace(center_, start, target);
-  duration_ = std::max(arc_->length() / linear_velocity_, arc_->rotation_angle() / angular_velocity_);
+  duration_ =
+      std::max(arc_->length() / linear_velocity_, arc_->rotation_angle() / angular_velocity_);
   speed_ = duration_ > 0 ? arc_->length() / duration_ : 0.0;
   mode_ = Mode::kCartesian;
   mode_used_ = "cartesian";
@@ -77,7 +80,8 @@ void ViewMotion::start_joint_space(const robot::Joints& q) {
     length += (p - prev).norm();
     prev = p;
   }
-  duration_ = std::max({length / linear_velocity_, (goal_ - q0_).cwiseAbs().maxCoeff() / kFallbackJointSpeed, dt_});
+  duration_ = std::max(
+      {length / linear_velocity_, (goal_ - q0_).cwiseAbs().maxCoeff() / kFallbackJointSpeed, dt_});
   elapsed_ = 0.0;
   mode_ = Mode::kJoint;
   mode_used_ = "joint";
@@ -91,11 +95,12 @@ std::optional<robot::Joints> ViewMotion::command(const robot::Joints& q) {
       const double fraction = duration_ > 0 ? std::min(elapsed_ / duration_, 1.0) : 1.0;
       const Pose reference = arc_->at_fraction(fraction);
       const Pose now = believed_.forward(q, robot::Frame::kCamera);
-      if (translation_distance(now, reference) > kMaxTrackingError || elapsed_ > duration_ + kArrivalGrace) {
+      if (translation_distance(now, reference) > kMaxTrackingError ||
+          elapsed_ > duration_ + kArrivalGrace) {
         start_joint_space(q);
       } else {
-        const robot::Twist ff =
-            fraction < 1.0 ? arc_->velocity(fraction * arc_->length(), speed_) : robot::Twist::Zero();
+        const robot::Twist ff = fraction < 1.0 ? arc_->velocity(fraction * arc_->length(), speed_)
+                                               : robot::Twist::Zero();
         elapsed_ += dt_;
         return controller_.joint_velocities(q, reference, dt_, ff);
       }
@@ -103,11 +108,13 @@ std::optional<robot::Joints> ViewMotion::command(const robot::Joints& q) {
   }
   if (mode_ == Mode::kJoint) {
     const double f = std::min(elapsed_ / duration_, 1.0);
-    if ((f >= 1.0 && (q - goal_).cwiseAbs().maxCoeff() < 1e-3) || elapsed_ > duration_ + kJointGrace) {
+    if ((f >= 1.0 && (q - goal_).cwiseAbs().maxCoeff() < 1e-3) ||
+        elapsed_ > duration_ + kJointGrace) {
       mode_ = Mode::kHold;
     } else {
       const robot::Joints q_ref = q0_ + (goal_ - q0_) * f;
-      const robot::Joints ff = f < 1.0 ? robot::Joints((goal_ - q0_) / duration_) : robot::Joints::Zero();
+      const robot::Joints ff =
+          f < 1.0 ? robot::Joints((goal_ - q0_) / duration_) : robot::Joints::Zero();
       elapsed_ += dt_;
       return robot::Joints(ff + kJointTrackingGain * (q_ref - q));
     }

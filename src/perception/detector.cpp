@@ -66,7 +66,8 @@ class OracleDetector : public Detector {
     std::vector<Detection> out;
     for (std::uint16_t label = kFirstObjectLabel; label <= top; ++label) {
       if (obs.instance_classes[label] != prompt) continue;
-      if (std::find(obs.instance.data.begin(), obs.instance.data.end(), label) == obs.instance.data.end())
+      if (std::find(obs.instance.data.begin(), obs.instance.data.end(), label) ==
+          obs.instance.data.end())
         continue;
       Mask mask = instance_mask(obs.instance, label);
       out.push_back({prompt, 1.0, std::move(mask)});

@@ -329,8 +329,8 @@ ViewGain InformationGain::evaluate(const VisibleSet& visible, const VoxelBox& bo
   g.geometric = static_cast<double>(g.counted) / static_cast<double>(grid_.voxel_count());
   g.semantic =
       box.empty() ? 0.0 : static_cast<double>(g.counted_in_box) / static_cast<double>(box.count());
-  // Paper section 2.2.3: with no semantic detection (B_t empty) eq. 4 reduces to G_g, whatever alpha;
-  // (1 - alpha) G_g would make every candidate score 0 at alpha = 1.
+  // Paper section 2.2.3: with no semantic detection (B_t empty) eq. 4 reduces to G_g, whatever
+  // alpha; (1 - alpha) G_g would make every candidate score 0 at alpha = 1.
   g.combined = box.empty() ? g.geometric : (1.0 - alpha) * g.geometric + alpha * g.semantic;
   return g;
 }

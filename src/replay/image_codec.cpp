@@ -64,8 +64,7 @@ std::vector<std::uint8_t> decode_base64(const std::string& text, const std::stri
   int bits = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const int v = value[static_cast<unsigned char>(text[i])];
-    if (v < 0)
-      throw InputError(what + ": invalid base64 character at offset " + std::to_string(i));
+    if (v < 0) throw InputError(what + ": invalid base64 character at offset " + std::to_string(i));
     acc = (acc << 6) | static_cast<std::uint32_t>(v);
     bits += 6;
     if (bits >= 8) {
@@ -131,8 +130,7 @@ RgbImage decode_rgb_image(const std::vector<std::uint8_t>& bytes, const std::str
 
 Mask decode_mask_png(const std::vector<std::uint8_t>& png, const std::string& what) {
   const cv::Mat mat = decode(png, cv::IMREAD_UNCHANGED, what);
-  if ((mat.depth() != CV_16U && mat.depth() != CV_8U) || mat.channels() == 2 ||
-      mat.channels() > 4)
+  if ((mat.depth() != CV_16U && mat.depth() != CV_8U) || mat.channels() == 2 || mat.channels() > 4)
     throw InputError(what + ": expected an 8- or 16-bit mask PNG with 1, 3 or 4 channels, got " +
                      describe(mat));
   const int colour_channels = mat.channels() == 1 ? 1 : 3;  // alpha is ignored
@@ -155,8 +153,9 @@ std::vector<std::uint8_t> encode_depth_png(const DepthImage& depth, double depth
   for (int v = 0; v < depth.height; ++v)
     for (int u = 0; u < depth.width; ++u) {
       const double units = std::round(static_cast<double>(depth.at(u, v)) * depth_scale);
-      mat.at<std::uint16_t>(v, u) =
-          std::isfinite(units) && units > 0 && units <= 65535 ? static_cast<std::uint16_t>(units) : 0;
+      mat.at<std::uint16_t>(v, u) = std::isfinite(units) && units > 0 && units <= 65535
+                                        ? static_cast<std::uint16_t>(units)
+                                        : 0;
     }
   return encode(mat);
 }

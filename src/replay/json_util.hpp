@@ -16,7 +16,8 @@
 namespace nbvgrasp::replay::detail {
 
 /// Throws InputError naming the first key of `j` that is not in `allowed` (a typo is not ignored).
-void check_keys(const nlohmann::json& j, const std::string& where, std::initializer_list<const char*> allowed);
+void check_keys(const nlohmann::json& j, const std::string& where,
+                std::initializer_list<const char*> allowed);
 std::string get_string(const nlohmann::json& j, const char* key, const std::string& where);
 double get_number(const nlohmann::json& j, const char* key, const std::string& where);
 int get_int(const nlohmann::json& j, const char* key, const std::string& where);

@@ -28,7 +28,8 @@ std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t hash) {
 
 Pipeline::Pipeline(const Config& config, std::string target_class, std::uint64_t seed)
     : config_(validated(config)), target_class_(std::move(target_class)), seed_(seed) {
-  if (target_class_.empty()) throw InputError("the target class (text prompt) is empty: pass --target CLASS");
+  if (target_class_.empty())
+    throw InputError("the target class (text prompt) is empty: pass --target CLASS");
   planner_ = std::make_unique<loop::ActiveGraspPlanner>(config_, target_class_, seed_);
 }
 
@@ -45,7 +46,9 @@ void Pipeline::set_given_box(const VoxelBox& box) {
   planner_->set_given_box(box);
 }
 
-const std::vector<planning::ViewCandidate>& Pipeline::candidates() const { return planner_->candidates(); }
+const std::vector<planning::ViewCandidate>& Pipeline::candidates() const {
+  return planner_->candidates();
+}
 const perception::TsdfVolume& Pipeline::tsdf() const { return planner_->tsdf(); }
 const perception::SemanticGrid& Pipeline::semantic() const { return planner_->semantic(); }
 int Pipeline::views() const { return planner_->ticks(); }
@@ -56,29 +59,34 @@ FrameReport Pipeline::integrate(const perception::Observation& obs,
   obs.intrinsics.validate();
   if (obs.depth.width != obs.intrinsics.width || obs.depth.height != obs.intrinsics.height ||
       obs.depth.data.size() != static_cast<std::size_t>(obs.depth.width) * obs.depth.height)
-    throw InputError("depth image is " + std::to_string(obs.depth.width) + " x " + std::to_string(obs.depth.height) +
-                     ", the intrinsics say " + std::to_string(obs.intrinsics.width) + " x " +
+    throw InputError("depth image is " + std::to_string(obs.depth.width) + " x " +
+                     std::to_string(obs.depth.height) + ", the intrinsics say " +
+                     std::to_string(obs.intrinsics.width) + " x " +
                      std::to_string(obs.intrinsics.height));
   if (!is_valid_pose(obs.T_world_camera))
-    throw InputError("camera pose is not a rigid transform (non-finite or rotation not orthonormal)");
+    throw InputError(
+        "camera pose is not a rigid transform (non-finite or rotation not orthonormal)");
   std::vector<perception::Detection> target;
   for (std::size_t k = 0; k < detections.size(); ++k) {
     const auto& d = detections[k];
     if (d.mask.width != obs.depth.width || d.mask.height != obs.depth.height ||
         d.mask.data.size() != obs.depth.data.size())
-      throw InputError("detection " + std::to_string(k) + ": mask is " + std::to_string(d.mask.width) + " x " +
-                       std::to_string(d.mask.height) + ", the depth image " + std::to_string(obs.depth.width) +
-                       " x " + std::to_string(obs.depth.height));
+      throw InputError("detection " + std::to_string(k) + ": mask is " +
+                       std::to_string(d.mask.width) + " x " + std::to_string(d.mask.height) +
+                       ", the depth image " + std::to_string(obs.depth.width) + " x " +
+                       std::to_string(obs.depth.height));
     if (!(d.confidence >= 0.0 && d.confidence <= 1.0))
       throw InputError("detection " + std::to_string(k) + ": confidence must be in [0, 1]");
-    // What the prompted detector of a trial returns: the target class only (as the `files` detector).
+    // What the prompted detector of a trial returns: the target class only (as the `files`
+    // detector).
     if (d.class_name == target_class_) target.push_back(d);
   }
   planner_->integrate(obs, target);
   FrameReport out = report();
   out.detections = static_cast<int>(detections.size());
   out.target_detections = static_cast<int>(target.size());
-  for (const auto& d : target) out.fused_detections += d.confidence >= config_.detector.confidence_threshold;
+  for (const auto& d : target)
+    out.fused_detections += d.confidence >= config_.detector.confidence_threshold;
   return out;
 }
 
@@ -92,23 +100,26 @@ FrameReport Pipeline::report() const {
   r.b_t = semantic.bounding_box(target_class_);
   r.tsdf_hash = fnv1a(tsdf.values().data(), tsdf.values().size() * sizeof(float));
   r.tsdf_hash = fnv1a(tsdf.weights().data(), tsdf.weights().size() * sizeof(float), r.tsdf_hash);
-  r.semantic_hash = fnv1a(semantic.labels().data(), semantic.labels().size() * sizeof(std::int32_t));
   r.semantic_hash =
-      fnv1a(semantic.confidences().data(), semantic.confidences().size() * sizeof(float), r.semantic_hash);
+      fnv1a(semantic.labels().data(), semantic.labels().size() * sizeof(std::int32_t));
+  r.semantic_hash = fnv1a(semantic.confidences().data(),
+                          semantic.confidences().size() * sizeof(float), r.semantic_hash);
   return r;
 }
 
 TickReport Pipeline::tick(const Pose& T_world_camera, const GraspReachability& reachable) {
   if (planner_->policy().needs_given_box() && !given_box_)
     throw InputError("policy " + planner_->policy().name() +
-                     " needs the target's ground-truth box (given_box in meta.json); use the semantic policy on real data");
+                     " needs the target's ground-truth box (given_box in meta.json); use the "
+                     "semantic policy on real data");
   TickReport t;
   // The planner hands its eq. 6-valid grasps to the reachability check; what the check keeps is
   // the list the stability window sees, reported here in full.
-  const loop::TickResult r = planner_->tick(T_world_camera, [&](const std::vector<grasp::Grasp>& valid) {
-    t.valid = reachable ? reachable(valid) : valid;
-    return t.valid;
-  });
+  const loop::TickResult r =
+      planner_->tick(T_world_camera, [&](const std::vector<grasp::Grasp>& valid) {
+        t.valid = reachable ? reachable(valid) : valid;
+        return t.valid;
+      });
   t.view = r.tick;
   t.grasp_candidates = r.grasp_candidates;
   t.stability_support = planner_->stability().support();
@@ -133,7 +144,8 @@ void Pipeline::reset() {
   if (given_box_) planner_->set_given_box(*given_box_);
 }
 
-std::vector<planning::ViewCandidate> sample_candidates(const Config& config, bool ik, const std::string& data_dir) {
+std::vector<planning::ViewCandidate> sample_candidates(const Config& config, bool ik,
+                                                       const std::string& data_dir) {
   const planning::ViewSamplerOptions options = planning::ViewSamplerOptions::from_config(config);
   if (!ik) {
     planning::ViewSampler sampler(options, [](const Pose&, const planning::Joints&) {

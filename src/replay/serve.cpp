@@ -13,9 +13,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "json_util.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/replay/image_codec.hpp"
-#include "json_util.hpp"
 
 namespace nbvgrasp::replay {
 namespace {
@@ -45,13 +45,14 @@ std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
 
 // An image field: "path" string, {"path": ...} or {"png_base64": ...}. Returns the bytes and sets
 // *path for file sources (so that .npy depth can be told apart).
-std::vector<std::uint8_t> image_bytes(const json& v, const std::string& where, const std::string& base,
-                                      std::string* path) {
+std::vector<std::uint8_t> image_bytes(const json& v, const std::string& where,
+                                      const std::string& base, std::string* path) {
   if (v.is_string()) {
     *path = resolve(base, v.get<std::string>());
     return read_file_bytes(*path);
   }
-  if (!v.is_object()) throw InputError(where + ": expected a path string, {\"path\": ...} or {\"png_base64\": ...}");
+  if (!v.is_object())
+    throw InputError(where + ": expected a path string, {\"path\": ...} or {\"png_base64\": ...}");
   detail::check_keys(v, where, {"path", "png_base64"});
   if (v.contains("path") == v.contains("png_base64"))
     throw InputError(where + ": give exactly one of 'path' and 'png_base64'");
@@ -85,37 +86,44 @@ LoadedFrame ServeSession::parse_frame(const void* message) const {
   const json& m = *static_cast<const json*>(message);
   const std::string where = "frame";
   detail::check_keys(m, where,
-                     {"type", "id", "timestamp", "tick", "depth", "depth_scale", "rgb", "detections", "T_base_camera",
-                      "T_base_flange"});
+                     {"type", "id", "timestamp", "tick", "depth", "depth_scale", "rgb",
+                      "detections", "T_base_camera", "T_base_flange"});
   LoadedFrame f;
   perception::Observation& obs = f.observation;
   obs.intrinsics = options_.intrinsics;
   double scale = options_.depth_scale;
   if (m.contains("depth_scale")) {
     scale = detail::get_number(m, "depth_scale", where);
-    if (!(scale > 0)) throw InputError("frame: field 'depth_scale' must be positive (units per metre, 1000 = mm)");
+    if (!(scale > 0))
+      throw InputError("frame: field 'depth_scale' must be positive (units per metre, 1000 = mm)");
   }
-  if (!m.contains("depth")) throw InputError("frame: missing field 'depth' (path or {\"png_base64\": ...})");
+  if (!m.contains("depth"))
+    throw InputError("frame: missing field 'depth' (path or {\"png_base64\": ...})");
   std::string depth_path;
-  const std::vector<std::uint8_t> depth_bytes = image_bytes(m["depth"], "frame: depth", options_.base_dir, &depth_path);
+  const std::vector<std::uint8_t> depth_bytes =
+      image_bytes(m["depth"], "frame: depth", options_.base_dir, &depth_path);
   if (!depth_path.empty() && std::filesystem::path(depth_path).extension() == ".npy")
     obs.depth = read_depth_image(depth_path, scale);
   else
     obs.depth = decode_depth_png(depth_bytes, scale, "frame: depth");
   if (obs.depth.width != obs.intrinsics.width || obs.depth.height != obs.intrinsics.height)
     throw InputError("frame: depth image is " + std::to_string(obs.depth.width) + " x " +
-                     std::to_string(obs.depth.height) + ", the camera is " + std::to_string(obs.intrinsics.width) +
-                     " x " + std::to_string(obs.intrinsics.height));
+                     std::to_string(obs.depth.height) + ", the camera is " +
+                     std::to_string(obs.intrinsics.width) + " x " +
+                     std::to_string(obs.intrinsics.height));
   if (m.contains("rgb")) {
     std::string p;
-    obs.rgb = decode_rgb_image(image_bytes(m["rgb"], "frame: rgb", options_.base_dir, &p), "frame: rgb");
+    obs.rgb =
+        decode_rgb_image(image_bytes(m["rgb"], "frame: rgb", options_.base_dir, &p), "frame: rgb");
     if (obs.rgb.width != obs.depth.width || obs.rgb.height != obs.depth.height)
-      throw InputError("frame: rgb image is " + std::to_string(obs.rgb.width) + " x " + std::to_string(obs.rgb.height) +
+      throw InputError("frame: rgb image is " + std::to_string(obs.rgb.width) + " x " +
+                       std::to_string(obs.rgb.height) +
                        ", expected the depth image's size (register colour to depth)");
   }
   if (m.contains("detections")) {
     const json& ds = m["detections"];
-    if (!ds.is_array()) throw InputError("frame: field 'detections' must be an array of {class, confidence, mask}");
+    if (!ds.is_array())
+      throw InputError("frame: field 'detections' must be an array of {class, confidence, mask}");
     for (std::size_t i = 0; i < ds.size(); ++i) {
       const std::string dw = "frame: detection " + std::to_string(i);
       const json& d = ds[i];
@@ -126,30 +134,39 @@ LoadedFrame ServeSession::parse_frame(const void* message) const {
       if (!classes_.count(det.class_name)) {
         std::string known;
         for (const auto& c : classes_) known += (known.empty() ? "" : ", ") + c;
-        throw InputError(dw + ": unknown class '" + det.class_name + "' (this session knows " + known +
-                         "; start serve with --classes to add more)");
+        throw InputError(dw + ": unknown class '" + det.class_name + "' (this session knows " +
+                         known + "; start serve with --classes to add more)");
       }
       det.confidence = detail::get_number(d, "confidence", dw);
       if (!(det.confidence >= 0.0 && det.confidence <= 1.0))
-        throw InputError(dw + ": field 'confidence' = " + d["confidence"].dump() + ", expected a number in [0, 1]");
+        throw InputError(dw + ": field 'confidence' = " + d["confidence"].dump() +
+                         ", expected a number in [0, 1]");
       if (!d.contains("mask")) throw InputError(dw + ": missing field 'mask'");
       std::string p;
-      det.mask = decode_mask_png(image_bytes(d["mask"], dw + ": mask", options_.base_dir, &p), dw + ": mask");
+      det.mask = decode_mask_png(image_bytes(d["mask"], dw + ": mask", options_.base_dir, &p),
+                                 dw + ": mask");
       if (det.mask.width != obs.depth.width || det.mask.height != obs.depth.height)
-        throw InputError(dw + ": mask is " + std::to_string(det.mask.width) + " x " + std::to_string(det.mask.height) +
-                         ", the depth image " + std::to_string(obs.depth.width) + " x " + std::to_string(obs.depth.height));
+        throw InputError(dw + ": mask is " + std::to_string(det.mask.width) + " x " +
+                         std::to_string(det.mask.height) + ", the depth image " +
+                         std::to_string(obs.depth.width) + " x " +
+                         std::to_string(obs.depth.height));
       f.detections.push_back(std::move(det));
     }
   }
   const bool camera = m.contains("T_base_camera"), flange = m.contains("T_base_flange");
   if (camera == flange)
-    throw InputError("frame: exactly one of 'T_base_camera' (camera pose) or 'T_base_flange' (flange pose) is needed");
+    throw InputError(
+        "frame: exactly one of 'T_base_camera' (camera pose) or 'T_base_flange' (flange pose) is "
+        "needed");
   if (camera) {
     obs.T_world_camera = detail::pose_from_json(m["T_base_camera"], "frame: T_base_camera");
   } else {
     if (!options_.T_flange_camera)
-      throw InputError("frame: a flange pose needs the hand-eye calibration (start serve with --camera-calibration calib.yaml)");
-    obs.T_world_camera = detail::pose_from_json(m["T_base_flange"], "frame: T_base_flange") * *options_.T_flange_camera;
+      throw InputError(
+          "frame: a flange pose needs the hand-eye calibration (start serve with "
+          "--camera-calibration calib.yaml)");
+    obs.T_world_camera = detail::pose_from_json(m["T_base_flange"], "frame: T_base_flange") *
+                         *options_.T_flange_camera;
   }
   return f;
 }
@@ -164,7 +181,8 @@ std::string ServeSession::handle_message(const std::string& line) {
     } catch (const json::exception& e) {
       throw InputError(std::string("not valid JSON: ") + e.what());
     }
-    if (!m.is_object()) throw InputError("expected a JSON object with a 'type' (frame, status, reset, quit)");
+    if (!m.is_object())
+      throw InputError("expected a JSON object with a 'type' (frame, status, reset, quit)");
     if (m.contains("id")) id = m["id"];
     const std::string type = detail::get_string(m, "type", "message");
     if (type == "frame") {
@@ -174,8 +192,8 @@ std::string ServeSession::handle_message(const std::string& line) {
         if (!m["tick"].is_boolean()) throw InputError("frame: field 'tick' must be true or false");
         tick = m["tick"].get<bool>();
       }
-      const double timestamp =
-          m.contains("timestamp") ? detail::get_number(m, "timestamp", "frame") : static_cast<double>(session_.frames());
+      const double timestamp = m.contains("timestamp") ? detail::get_number(m, "timestamp", "frame")
+                                                       : static_cast<double>(session_.frames());
       const StepResult step = session_.process(frame, tick);
       ordered_json reply = ordered_json::parse(session_.to_json(step, "", timestamp, "result"));
       reply["id"] = id;
@@ -237,18 +255,21 @@ int serve_stream(ServeSession& session, std::istream& in, std::ostream& out) {
 void serve_unix_socket(ServeSession& session, const std::string& path, std::ostream* log) {
   sockaddr_un addr{};
   if (path.empty() || path.size() >= sizeof(addr.sun_path))
-    throw InputError("--socket " + path + ": a UNIX socket path needs 1 to " + std::to_string(sizeof(addr.sun_path) - 1) +
-                     " characters");
+    throw InputError("--socket " + path + ": a UNIX socket path needs 1 to " +
+                     std::to_string(sizeof(addr.sun_path) - 1) + " characters");
   struct stat st {};
   if (lstat(path.c_str(), &st) == 0) {
-    if (!S_ISSOCK(st.st_mode)) throw InputError(path + ": exists and is not a socket (refusing to replace it)");
+    if (!S_ISSOCK(st.st_mode))
+      throw InputError(path + ": exists and is not a socket (refusing to replace it)");
     ::unlink(path.c_str());
   }
   const int server = ::socket(AF_UNIX, SOCK_STREAM, 0);
-  if (server < 0) throw InputError(std::string("cannot create a UNIX socket: ") + std::strerror(errno));
+  if (server < 0)
+    throw InputError(std::string("cannot create a UNIX socket: ") + std::strerror(errno));
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, path.c_str(), path.size());
-  if (::bind(server, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::listen(server, 1) != 0) {
+  if (::bind(server, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 ||
+      ::listen(server, 1) != 0) {
     const std::string why = std::strerror(errno);
     ::close(server);
     throw InputError(path + ": cannot listen: " + why);
@@ -290,7 +311,9 @@ void serve_unix_socket(ServeSession& session, const std::string& path, std::ostr
       buffer.erase(0, start);
       if (buffer.size() > kMaxLineBytes) {
         const std::string reply =
-            error_reply(session.lines() + 1, nullptr, "message longer than 64 MiB without a newline; connection closed").dump() +
+            error_reply(session.lines() + 1, nullptr,
+                        "message longer than 64 MiB without a newline; connection closed")
+                .dump() +
             "\n";
         (void)::send(client, reply.data(), reply.size(), MSG_NOSIGNAL);
         break;

@@ -2,22 +2,22 @@
 
 #include <algorithm>
 #include <chrono>
-#include <memory>
-#include <cmath>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <ostream>
 
 #include <nlohmann/json.hpp>
 
+#include "json_util.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/mesh_io.hpp"
 #include "nbvgrasp/loop/arm_reachability.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/replay/image_codec.hpp"
-#include "json_util.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::replay {
 namespace {
@@ -88,12 +88,14 @@ StepResult Session::process(const LoadedFrame& frame, bool tick) {
       for (int u = 0; u < tile.width; ++u) {
         Rgb c = rgb.at(2 * u, 2 * v);
         for (const auto& d : frame.detections)
-          if (d.class_name == setup_.target_class && d.confidence >= tau_p && d.mask.at(2 * u, 2 * v))
+          if (d.class_name == setup_.target_class && d.confidence >= tau_p &&
+              d.mask.at(2 * u, 2 * v))
             c = Rgb{static_cast<std::uint8_t>(c[0] / 2), static_cast<std::uint8_t>(127 + c[1] / 2),
                     static_cast<std::uint8_t>(c[2] / 2)};
         tile.at(u, v) = c;
       }
-    if (strip_tiles_.empty() || (strip_tiles_.front().width == tile.width && strip_tiles_.front().height == tile.height))
+    if (strip_tiles_.empty() ||
+        (strip_tiles_.front().width == tile.width && strip_tiles_.front().height == tile.height))
       strip_tiles_.push_back(std::move(tile));
   }
   return step;
@@ -109,13 +111,11 @@ std::string Session::to_json(const StepResult& step, const std::string& id, doub
   j["tick"] = step.tick.has_value();
   j["camera"] = detail::pose_to_readable_json(step.T_base_camera);
   const FrameReport& m = step.map;
-  j["detections"] = {{"given", m.detections}, {"target", m.target_detections}, {"fused", m.fused_detections}};
-  j["map"] = {{"observed_voxels", m.observed_voxels},
-              {"semantic_voxels", m.semantic_voxels},
-              {"target_voxels", m.target_voxels},
-              {"b_t", box_json(m.b_t)},
-              {"tsdf_hash", hex(m.tsdf_hash)},
-              {"semantic_hash", hex(m.semantic_hash)}};
+  j["detections"] = {
+      {"given", m.detections}, {"target", m.target_detections}, {"fused", m.fused_detections}};
+  j["map"] = {{"observed_voxels", m.observed_voxels}, {"semantic_voxels", m.semantic_voxels},
+              {"target_voxels", m.target_voxels},     {"b_t", box_json(m.b_t)},
+              {"tsdf_hash", hex(m.tsdf_hash)},        {"semantic_hash", hex(m.semantic_hash)}};
   if (step.tick) {
     const TickReport& t = *step.tick;
     ordered_json tj;
@@ -127,7 +127,8 @@ std::string Session::to_json(const StepResult& step, const std::string& id, doub
     tj["stability"] = {{"support", t.stability_support},
                        {"window", t.stability_window},
                        {"stable", t.stable},
-                       {"candidate", t.stability_candidate ? grasp_json(*t.stability_candidate) : ordered_json(nullptr)}};
+                       {"candidate", t.stability_candidate ? grasp_json(*t.stability_candidate)
+                                                           : ordered_json(nullptr)}};
     ordered_json gains = ordered_json::array();
     const auto& cands = pipeline_.candidates();
     for (std::size_t i = 0; i < t.gains.size(); ++i)
@@ -144,7 +145,10 @@ std::string Session::to_json(const StepResult& step, const std::string& id, doub
     }
     tj["decision"] = t.decision;
     tj["grasp"] = t.grasp ? grasp_json(*t.grasp) : ordered_json(nullptr);
-    if (setup_.timing) tj["timing"] = {{"integrate_ms", step.integrate_ms}, {"grasp_ms", t.grasp_ms}, {"policy_ms", t.policy_ms}};
+    if (setup_.timing)
+      tj["timing"] = {{"integrate_ms", step.integrate_ms},
+                      {"grasp_ms", t.grasp_ms},
+                      {"policy_ms", t.policy_ms}};
     j["policy"] = tj;
   } else if (setup_.timing) {
     j["timing"] = {{"integrate_ms", step.integrate_ms}};
@@ -156,7 +160,9 @@ void Session::write_pictures(const std::string& dir) const {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(dir + ": cannot create the output folder: " + ec.message());
-  const auto path = [&dir](const std::string& name) { return (std::filesystem::path(dir) / name).string(); };
+  const auto path = [&dir](const std::string& name) {
+    return (std::filesystem::path(dir) / name).string();
+  };
   pipeline_.tsdf().write_surface_ply(path("map_surface.ply"));
   pipeline_.tsdf().write_point_cloud_ply(path("map_points.ply"));
   pipeline_.tsdf().write_npy(path("map"));
@@ -179,7 +185,8 @@ void Session::write_pictures(const std::string& dir) const {
     RgbImage strip(w * static_cast<int>(strip_tiles_.size()), h);
     for (std::size_t i = 0; i < strip_tiles_.size(); ++i)
       for (int v = 0; v < h; ++v)
-        for (int u = 0; u < w; ++u) strip.at(static_cast<int>(i) * w + u, v) = strip_tiles_[i].at(u, v);
+        for (int u = 0; u < w; ++u)
+          strip.at(static_cast<int>(i) * w + u, v) = strip_tiles_[i].at(u, v);
     detail::write_bytes(path("strip.png"), encode_rgb_png(strip));
   }
 }
@@ -194,8 +201,8 @@ void Session::reset() {
 }
 
 SessionSetup setup_for(const Sequence& sequence, Config config, const std::string& target_class,
-                       const std::optional<CandidateSource>& candidates, const std::string& data_dir,
-                       const std::optional<std::uint64_t>& seed) {
+                       const std::optional<CandidateSource>& candidates,
+                       const std::string& data_dir, const std::optional<std::uint64_t>& seed) {
   SessionSetup s;
   // The information gain casts rays through the real camera's pixels.
   config.camera.intrinsics = sequence.meta.camera.intrinsics;
@@ -207,7 +214,8 @@ SessionSetup setup_for(const Sequence& sequence, Config config, const std::strin
   const CandidateSource source = candidates ? *candidates : sequence.meta.candidate_source;
   if (source == CandidateSource::kList) {
     if (sequence.meta.candidate_source != CandidateSource::kList)
-      throw InputError(sequence.dir + ": the recording lists no candidate views (use sample-ik or sample-all)");
+      throw InputError(sequence.dir +
+                       ": the recording lists no candidate views (use sample-ik or sample-all)");
     s.candidates = sequence.meta.candidates;
   } else {
     s.candidates = sample_candidates(config, source == CandidateSource::kSampleIk, data_dir);
@@ -218,25 +226,28 @@ SessionSetup setup_for(const Sequence& sequence, Config config, const std::strin
   const bool has_joints = std::any_of(sequence.frames.begin(), sequence.frames.end(),
                                       [](const RecordedFrame& f) { return f.joints.has_value(); });
   if (has_joints) {
-    auto panda = std::make_shared<const robot::PandaModel>(robot::load_robot_description(data_dir + "/robots/panda.yaml"));
+    auto panda = std::make_shared<const robot::PandaModel>(
+        robot::load_robot_description(data_dir + "/robots/panda.yaml"));
     auto check = std::make_shared<const loop::ArmGraspReachability>(*panda, config.execution);
     s.reachability = [panda, check](const planning::Joints& q) -> GraspReachability {
-      return [panda, check, q](const std::vector<grasp::Grasp>& valid) { return (*check)(q, valid); };
+      return
+          [panda, check, q](const std::vector<grasp::Grasp>& valid) { return (*check)(q, valid); };
     };
   }
   s.config = std::move(config);
   return s;
 }
 
-ReplaySummary run_replay(const Sequence& sequence, const SessionSetup& setup, const ReplayOptions& options,
-                         std::ostream& out) {
+ReplaySummary run_replay(const Sequence& sequence, const SessionSetup& setup,
+                         const ReplayOptions& options, std::ostream& out) {
   const auto start = Clock::now();
   Session session(setup);
   std::ofstream file;
   if (!options.out_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(options.out_dir, ec);
-    if (ec) throw InputError(options.out_dir + ": cannot create the output folder: " + ec.message());
+    if (ec)
+      throw InputError(options.out_dir + ": cannot create the output folder: " + ec.message());
     const std::string path = (std::filesystem::path(options.out_dir) / "replay.jsonl").string();
     file.open(path, std::ios::trunc);
     if (!file) throw InputError(path + ": cannot open for writing");

@@ -24,7 +24,7 @@ namespace nbvgrasp::sim {
 namespace {
 
 constexpr GraspOutcomeType kAllTypes[] = {
-    GraspOutcomeType::kSuccess,     GraspOutcomeType::kMissed,    GraspOutcomeType::kWrongObject,
+    GraspOutcomeType::kSuccess,     GraspOutcomeType::kMissed,      GraspOutcomeType::kWrongObject,
     GraspOutcomeType::kSlipped,     GraspOutcomeType::kUnreachable, GraspOutcomeType::kCollision,
     GraspOutcomeType::kPhysicsError};
 
@@ -39,8 +39,9 @@ nlohmann::ordered_json stats_json(const SampleStats& s) {
 
 nlohmann::ordered_json pose_json(const Pose& T) {
   const Eigen::Vector4d q = quat_xyzw(T);
-  return nlohmann::ordered_json{{"position", {T.translation().x(), T.translation().y(), T.translation().z()}},
-                                {"quaternion", {q[0], q[1], q[2], q[3]}}};
+  return nlohmann::ordered_json{
+      {"position", {T.translation().x(), T.translation().y(), T.translation().z()}},
+      {"quaternion", {q[0], q[1], q[2], q[3]}}};
 }
 
 std::string fixed(double v, int digits) {
@@ -103,11 +104,16 @@ ComparisonSummary summarize_comparisons(const std::vector<GraspComparison>& comp
     }
     ++s.grasps;
     const bool a = c.runs[0].outcome.success(), b = c.runs[1].outcome.success();
-    if (a && b) ++s.both_success;
-    else if (!a && !b) ++s.both_fail;
-    else if (a) ++s.first_only;
-    else ++s.second_only;
-    const std::string ta = to_string(c.runs[0].outcome.type), tb = to_string(c.runs[1].outcome.type);
+    if (a && b)
+      ++s.both_success;
+    else if (!a && !b)
+      ++s.both_fail;
+    else if (a)
+      ++s.first_only;
+    else
+      ++s.second_only;
+    const std::string ta = to_string(c.runs[0].outcome.type),
+                      tb = to_string(c.runs[1].outcome.type);
     if (ta == tb) ++s.same_type;
     ++s.confusion[ta][tb];
     for (int e = 0; e < 2; ++e) {
@@ -172,8 +178,10 @@ std::string summary_to_json(const ComparisonSummary& s) {
                     {s.backends[1] + "_only", s.second_only}};
   j["observed_agreement"] = s.observed_agreement;
   j["chance_agreement"] = s.chance_agreement;
-  if (std::isnan(s.kappa)) j["kappa"] = nullptr;
-  else j["kappa"] = s.kappa;
+  if (std::isnan(s.kappa))
+    j["kappa"] = nullptr;
+  else
+    j["kappa"] = s.kappa;
   j["same_outcome_type"] = s.same_type;
   nlohmann::ordered_json per;
   for (int e = 0; e < 2; ++e) {
@@ -195,19 +203,20 @@ std::string summary_to_markdown(const ComparisonSummary& s) {
   const std::string& A = s.backends[0];
   const std::string& B = s.backends[1];
   std::ostringstream md;
-  md << "## Agreement of grasp outcomes: " << A << " vs " << B << " (" << s.grasps << " grasps)\n\n";
+  md << "## Agreement of grasp outcomes: " << A << " vs " << B << " (" << s.grasps
+     << " grasps)\n\n";
   md << "| | " << B << " success | " << B << " failure |\n|---|---:|---:|\n";
   md << "| **" << A << " success** | " << s.both_success << " | " << s.first_only << " |\n";
   md << "| **" << A << " failure** | " << s.second_only << " | " << s.both_fail << " |\n\n";
   md << "Cohen's kappa: " << (std::isnan(s.kappa) ? std::string("undefined") : fixed(s.kappa, 3))
      << " (observed agreement " << fixed(s.observed_agreement, 3) << ", chance "
-     << fixed(s.chance_agreement, 3) << "); same outcome type: " << s.same_type << " of " << s.grasps
-     << ".\n\n";
+     << fixed(s.chance_agreement, 3) << "); same outcome type: " << s.same_type << " of "
+     << s.grasps << ".\n\n";
   md << "### Outcome types\n\n| outcome | " << A << " | " << B << " |\n|---|---:|---:|\n";
   for (GraspOutcomeType t : kAllTypes) {
     const std::string name = to_string(t);
-    md << "| " << name << " | " << s.outcome_counts[0].at(name) << " | " << s.outcome_counts[1].at(name)
-       << " |\n";
+    md << "| " << name << " | " << s.outcome_counts[0].at(name) << " | "
+       << s.outcome_counts[1].at(name) << " |\n";
   }
   md << "\n### Outcome type confusion (rows " << A << ", columns " << B << ")\n\n| |";
   for (GraspOutcomeType t : kAllTypes) md << " " << to_string(t) << " |";
@@ -229,8 +238,8 @@ std::string summary_to_markdown(const ComparisonSummary& s) {
   }
   md << "\n### Displacement, slip and time (mean / median / max)\n\n| metric | " << A << " | " << B
      << " |\n|---|---|---|\n";
-  md << "| slip during the hold, successful grasps (mm) | " << mm(s.slip[0]) << " | " << mm(s.slip[1])
-     << " |\n";
+  md << "| slip during the hold, successful grasps (mm) | " << mm(s.slip[0]) << " | "
+     << mm(s.slip[1]) << " |\n";
   md << "| largest displacement of another object (mm) | " << mm(s.other_displacement[0]) << " | "
      << mm(s.other_displacement[1]) << " |\n";
   md << "| target lift (mm) | " << mm(s.target_lift[0]) << " | " << mm(s.target_lift[1]) << " |\n";
@@ -245,12 +254,14 @@ std::string summary_to_markdown(const ComparisonSummary& s) {
 }
 
 std::vector<Pose> planning_views(const Config& config, int count) {
-  if (count < 1) throw InputError("planning_views: need at least one view, got " + std::to_string(count));
+  if (count < 1)
+    throw InputError("planning_views: need at least one view, got " + std::to_string(count));
   std::vector<Pose> views;
   const Eigen::Vector3d c = config.workspace.center();
   for (int k = 0; k < count; ++k) {
     const double azimuth = deg_to_rad(180.0 + 360.0 * k / count);
-    views.push_back(hemisphere_view(c, config.planner.hemisphere_radius, azimuth, deg_to_rad(50.0)));
+    views.push_back(
+        hemisphere_view(c, config.planner.hemisphere_radius, azimuth, deg_to_rad(50.0)));
   }
   return views;
 }
@@ -299,9 +310,9 @@ GraspComparison compare_grasp(const Scene& scene, const ObjectCatalog& catalog,
     try {
       backend->step(options.settle_time);
       for (int i = 0; i < backend->num_objects(); ++i)
-        run.settle_displacement =
-            std::max(run.settle_displacement,
-                     translation_distance(backend->object_pose(i), scene.objects[i].T_world_object));
+        run.settle_displacement = std::max(
+            run.settle_displacement,
+            translation_distance(backend->object_pose(i), scene.objects[i].T_world_object));
     } catch (const PhysicsError& e) {
       run.outcome.type = GraspOutcomeType::kPhysicsError;
       run.outcome.message = std::string("while the scene settled: ") + e.what();

@@ -424,7 +424,8 @@ GraspApproachPoses grasp_approach_poses(const Pose& T_world_grasp, const Executi
   GraspApproachPoses out;
   out.pregrasp = T_world_grasp * Eigen::Translation3d(0, 0, -config.pregrasp_distance);
   out.transit_end = out.pregrasp;
-  out.transit_end.translation().z() = std::max(out.pregrasp.translation().z(), options.transit_height);
+  out.transit_end.translation().z() =
+      std::max(out.pregrasp.translation().z(), options.transit_height);
   return out;
 }
 

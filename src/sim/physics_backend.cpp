@@ -15,7 +15,8 @@ void ObjectWrenches::add(int i, const Eigen::Vector3d& force, const Eigen::Vecto
   if (!force.allFinite() || !torque.allFinite())
     throw InputError("apply_object_wrench: object " + std::to_string(i) +
                      ": force and torque must be finite");
-  auto& w = by_object_.try_emplace(i, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).first->second;
+  auto& w =
+      by_object_.try_emplace(i, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).first->second;
   w.first += force;
   w.second += torque;
 }

@@ -36,7 +36,8 @@ struct Rec {
 };
 
 const std::vector<std::string>& paper_policy_order() {
-  static const std::vector<std::string> order = {"initial", "top", "random", "geometric-bbox", "semantic"};
+  static const std::vector<std::string> order = {"initial", "top", "random", "geometric-bbox",
+                                                 "semantic"};
   return order;
 }
 
@@ -79,13 +80,15 @@ std::string csv_field(const std::string& s) {
 
 double number(const json& j, const char* field, const std::string& where) {
   const auto it = j.find(field);
-  if (it == j.end() || !it->is_number()) throw InputError(where + ": " + field + ": missing or not a number");
+  if (it == j.end() || !it->is_number())
+    throw InputError(where + ": " + field + ": missing or not a number");
   return it->get<double>();
 }
 
 std::string text(const json& j, const char* field, const std::string& where) {
   const auto it = j.find(field);
-  if (it == j.end() || !it->is_string()) throw InputError(where + ": " + field + ": missing or not a string");
+  if (it == j.end() || !it->is_string())
+    throw InputError(where + ": " + field + ": missing or not a string");
   return it->get<std::string>();
 }
 
@@ -106,7 +109,8 @@ std::vector<double> per_view_coverage(const json& j) {
   if (it == j.end() || !it->is_array()) return out;
   for (const auto& v : *it) {
     const json* c = nullptr;
-    if (v.contains("metrics") && v["metrics"].is_object() && v["metrics"].contains("target_coverage"))
+    if (v.contains("metrics") && v["metrics"].is_object() &&
+        v["metrics"].contains("target_coverage"))
       c = &v["metrics"]["target_coverage"];
     else if (v.contains("target_coverage"))
       c = &v["target_coverage"];
@@ -125,7 +129,8 @@ Rec parse_record(const json& j, const std::string& where) {
   r.backend = optional_text(j, "backend", "", where);
   r.policy = text(j, "policy", where);
   r.outcome = text(j, "outcome", where);
-  static const std::set<std::string> outcomes = {"success", "abort", "grasp-failure", "physics-error", "error"};
+  static const std::set<std::string> outcomes = {"success", "abort", "grasp-failure",
+                                                 "physics-error", "error"};
   if (!outcomes.count(r.outcome))
     throw InputError(where + ": outcome: '" + r.outcome +
                      "' is not one of success, abort, grasp-failure, physics-error, error");
@@ -139,10 +144,13 @@ Rec parse_record(const json& j, const std::string& where) {
   if (r.outcome != "error") {
     r.views = number(j, "views", where);
     const auto t = j.find("timing");
-    if (t == j.end() || !t->is_object()) throw InputError(where + ": timing: missing or not an object");
+    if (t == j.end() || !t->is_object())
+      throw InputError(where + ": timing: missing or not an object");
     r.search_time = number(*t, "search_time", where + ": timing");
-    r.compute_time = t->contains("compute_time") ? number(*t, "compute_time", where + ": timing") : 0.0;
-    r.robot_time = j.contains("robot_time") ? number(j, "robot_time", where) : r.search_time - r.compute_time;
+    r.compute_time =
+        t->contains("compute_time") ? number(*t, "compute_time", where + ": timing") : 0.0;
+    r.robot_time =
+        j.contains("robot_time") ? number(j, "robot_time", where) : r.search_time - r.compute_time;
     r.has_timing = true;
     r.coverage = per_view_coverage(j);
   }
@@ -182,7 +190,8 @@ std::string ReportGroup::label() const {
 Report build_report(const std::vector<std::string>& jsonl_files) {
   if (jsonl_files.empty()) throw InputError("report: no result files given");
   Report report;
-  std::vector<std::pair<Rec, std::string>> recs;  // record, its line (tie-break for keyless records)
+  std::vector<std::pair<Rec, std::string>>
+      recs;  // record, its line (tie-break for keyless records)
   std::map<std::pair<std::string, std::string>, std::string> seen;  // (experiment, key) -> where
   for (const std::string& file : jsonl_files) {
     if (!fs::is_regular_file(file)) throw InputError(file + ": no such result file");
@@ -191,8 +200,9 @@ Report build_report(const std::vector<std::string>& jsonl_files) {
     report.inputs.push_back(file);
     const ResultsFile rf = read_results_file(file);
     if (rf.torn_tail)
-      report.warnings.push_back(file + ": skipped an incomplete last line (" + std::to_string(rf.torn_text.size()) +
-                                " bytes; the run is still writing or was interrupted: rerun it to complete)");
+      report.warnings.push_back(
+          file + ": skipped an incomplete last line (" + std::to_string(rf.torn_text.size()) +
+          " bytes; the run is still writing or was interrupted: rerun it to complete)");
     // Line numbers for messages: read_results_file skips blank lines, so count them here.
     std::ifstream in(file);
     std::string line;
@@ -232,13 +242,16 @@ Report build_report(const std::vector<std::string>& jsonl_files) {
   });
   for (const auto& [r, line] : recs)
     for (const auto& kv : r.sweep)
-      if (std::find(report.sweep_keys.begin(), report.sweep_keys.end(), kv.first) == report.sweep_keys.end())
+      if (std::find(report.sweep_keys.begin(), report.sweep_keys.end(), kv.first) ==
+          report.sweep_keys.end())
         report.sweep_keys.push_back(kv.first);
 
   // Group: experiment, backend, policy, sweep values.
-  using GroupKey = std::tuple<std::string, std::string, std::string, std::vector<std::pair<std::string, std::string>>>;
+  using GroupKey = std::tuple<std::string, std::string, std::string,
+                              std::vector<std::pair<std::string, std::string>>>;
   std::map<GroupKey, std::vector<const Rec*>> groups;
-  for (const auto& [r, line] : recs) groups[GroupKey{r.experiment, r.backend, r.policy, r.sweep}].push_back(&r);
+  for (const auto& [r, line] : recs)
+    groups[GroupKey{r.experiment, r.backend, r.policy, r.sweep}].push_back(&r);
 
   for (const auto& [gk, members] : groups) {
     ReportGroup g;
@@ -247,11 +260,16 @@ Report build_report(const std::vector<std::string>& jsonl_files) {
     std::vector<std::vector<double>> curves;
     for (const Rec* r : members) {
       ++g.trials;
-      if (r->outcome == "success") ++g.success;
-      else if (r->outcome == "abort") ++g.abort;
-      else if (r->outcome == "grasp-failure") ++g.grasp_failure, ++g.failure_types[r->outcome_type];
-      else if (r->outcome == "physics-error") ++g.physics_error;
-      else ++g.error;
+      if (r->outcome == "success")
+        ++g.success;
+      else if (r->outcome == "abort")
+        ++g.abort;
+      else if (r->outcome == "grasp-failure")
+        ++g.grasp_failure, ++g.failure_types[r->outcome_type];
+      else if (r->outcome == "physics-error")
+        ++g.physics_error;
+      else
+        ++g.error;
       if (r->outcome == "physics-error" || r->outcome == "error")
         g.problems.emplace_back(r->key.empty() ? r->where : r->key, r->outcome + ": " + r->message);
       if (r->has_timing) {
@@ -284,17 +302,21 @@ Report build_report(const std::vector<std::string>& jsonl_files) {
     }
     report.groups.push_back(std::move(g));
   }
-  std::stable_sort(report.groups.begin(), report.groups.end(), [](const ReportGroup& a, const ReportGroup& b) {
-    if (a.experiment != b.experiment) return a.experiment < b.experiment;
-    if (a.backend != b.backend) return a.backend < b.backend;
-    if (policy_rank(a.policy) != policy_rank(b.policy)) return policy_rank(a.policy) < policy_rank(b.policy);
-    if (a.policy != b.policy) return a.policy < b.policy;
-    for (std::size_t i = 0; i < std::min(a.sweep.size(), b.sweep.size()); ++i) {
-      if (a.sweep[i].first != b.sweep[i].first) return a.sweep[i].first < b.sweep[i].first;
-      if (a.sweep[i].second != b.sweep[i].second) return value_less(a.sweep[i].second, b.sweep[i].second);
-    }
-    return a.sweep.size() < b.sweep.size();
-  });
+  std::stable_sort(report.groups.begin(), report.groups.end(),
+                   [](const ReportGroup& a, const ReportGroup& b) {
+                     if (a.experiment != b.experiment) return a.experiment < b.experiment;
+                     if (a.backend != b.backend) return a.backend < b.backend;
+                     if (policy_rank(a.policy) != policy_rank(b.policy))
+                       return policy_rank(a.policy) < policy_rank(b.policy);
+                     if (a.policy != b.policy) return a.policy < b.policy;
+                     for (std::size_t i = 0; i < std::min(a.sweep.size(), b.sweep.size()); ++i) {
+                       if (a.sweep[i].first != b.sweep[i].first)
+                         return a.sweep[i].first < b.sweep[i].first;
+                       if (a.sweep[i].second != b.sweep[i].second)
+                         return value_less(a.sweep[i].second, b.sweep[i].second);
+                     }
+                     return a.sweep.size() < b.sweep.size();
+                   });
   return report;
 }
 
@@ -317,8 +339,10 @@ std::string report_markdown(const Report& report) {
         if (std::find(keys.begin(), keys.end(), kv.first) == keys.end()) keys.push_back(kv.first);
     }
     const ReportGroup& first = report.groups[i];
-    md << "\n## " << (first.experiment.empty() ? "(records without an experiment)" : first.experiment)
-       << " — backend " << (first.backend.empty() ? "?" : first.backend) << ", " << trials << " trials\n\n";
+    md << "\n## "
+       << (first.experiment.empty() ? "(records without an experiment)" : first.experiment)
+       << " — backend " << (first.backend.empty() ? "?" : first.backend) << ", " << trials
+       << " trials\n\n";
     md << "| Method |";
     for (const auto& k : keys) md << " " << k << " |";
     md << " SR (%) ↑ | AR (%) ↓ | GFR (%) ↓ | PE (%) | Views ↓ | Time (s) ↓ | Trials |\n|---|";
@@ -384,14 +408,19 @@ std::string report_markdown(const Report& report) {
     if (any_problems) {
       md << "\nPhysics errors (PE) and trial errors:\n\n";
       for (std::size_t k = i; k < j; ++k)
-        for (const auto& [id, msg] : report.groups[k].problems) md << "- `" << id << "`: " << msg << "\n";
+        for (const auto& [id, msg] : report.groups[k].problems)
+          md << "- `" << id << "`: " << msg << "\n";
     }
     i = j;
   }
-  md << "\nSR, AR, GFR and PE are percentages of all trials of a row: SR = target grasped and held, AR = no grasp "
-        "executed within the view budget, GFR = a grasp was executed and failed (missed, wrong object, slipped, "
-        "unreachable, collision), PE = the physics engine failed (counted separately, not in GFR); trials that "
-        "threw (errors) count in Trials only. Views and Time (search time = simulated exploration motion + "
+  md << "\nSR, AR, GFR and PE are percentages of all trials of a row: SR = target grasped and "
+        "held, AR = no grasp "
+        "executed within the view budget, GFR = a grasp was executed and failed (missed, wrong "
+        "object, slipped, "
+        "unreachable, collision), PE = the physics engine failed (counted separately, not in GFR); "
+        "trials that "
+        "threw (errors) count in Trials only. Views and Time (search time = simulated exploration "
+        "motion + "
         "planner compute, wall clock) are mean ± sample std over all trials except errors.\n";
   return md.str();
 }
@@ -416,19 +445,22 @@ std::string report_csv(const Report& report) {
         if (kv.first == key) v = kv.second;
       csv << "," << csv_field(v);
     }
-    csv << "," << g.trials << "," << g.success << "," << g.abort << "," << g.grasp_failure << "," << g.physics_error
-        << "," << g.error << "," << num(g.rate(g.success)) << "," << num(g.rate(g.abort)) << ","
-        << num(g.rate(g.grasp_failure)) << "," << num(g.rate(g.physics_error)) << "," << num(g.views.mean) << ","
-        << num(g.views.std) << "," << num(g.search_time.mean) << "," << num(g.search_time.std) << ","
-        << num(g.robot_time.mean) << "," << num(g.robot_time.std) << "," << num(g.compute_time.mean) << ","
-        << num(g.compute_time.std) << "\n";
+    csv << "," << g.trials << "," << g.success << "," << g.abort << "," << g.grasp_failure << ","
+        << g.physics_error << "," << g.error << "," << num(g.rate(g.success)) << ","
+        << num(g.rate(g.abort)) << "," << num(g.rate(g.grasp_failure)) << ","
+        << num(g.rate(g.physics_error)) << "," << num(g.views.mean) << "," << num(g.views.std)
+        << "," << num(g.search_time.mean) << "," << num(g.search_time.std) << ","
+        << num(g.robot_time.mean) << "," << num(g.robot_time.std) << "," << num(g.compute_time.mean)
+        << "," << num(g.compute_time.std) << "\n";
   }
   return csv.str();
 }
 
 std::string report_json(const Report& report) {
   nlohmann::ordered_json arr = nlohmann::ordered_json::array();
-  auto ms = [](const MeanStd& m) { return nlohmann::ordered_json{{"mean", m.mean}, {"std", m.std}, {"n", m.n}}; };
+  auto ms = [](const MeanStd& m) {
+    return nlohmann::ordered_json{{"mean", m.mean}, {"std", m.std}, {"n", m.n}};
+  };
   for (const ReportGroup& g : report.groups) {
     nlohmann::ordered_json j;
     j["experiment"] = g.experiment;
@@ -463,12 +495,12 @@ namespace {
 // ---- plots (OpenCV drawing; colours are BGR) ----
 
 const cv::Scalar kWhite(255, 255, 255), kBlack(0, 0, 0), kGrid(220, 220, 220), kText(40, 40, 40);
-const cv::Scalar kSuccess(80, 175, 76), kFailure(0, 152, 255), kPhysics(54, 67, 244), kError(156, 39, 176),
-    kAbort(158, 158, 158), kBar(180, 119, 31);
+const cv::Scalar kSuccess(80, 175, 76), kFailure(0, 152, 255), kPhysics(54, 67, 244),
+    kError(156, 39, 176), kAbort(158, 158, 158), kBar(180, 119, 31);
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 
-void put(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.45, const cv::Scalar& c = kText,
-         int thickness = 1) {
+void put(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.45,
+         const cv::Scalar& c = kText, int thickness = 1) {
   cv::putText(img, s, p, kFont, scale, c, thickness, cv::LINE_AA);
 }
 
@@ -542,8 +574,8 @@ void write_png(const std::string& path, const cv::Mat& img) {
 }
 
 void plot_outcomes(const Report& report, const std::string& path) {
-  Frame f = horizontal_frame(report,
-                             "Trial outcomes per policy (SR green, GFR orange, PE red, error purple, AR grey)");
+  Frame f = horizontal_frame(
+      report, "Trial outcomes per policy (SR green, GFR orange, PE red, error purple, AR grey)");
   x_axis(f, 100.0, 10, "% of trials");
   for (std::size_t i = 0; i < plot_rows(report); ++i) {
     const ReportGroup& g = report.groups[i];
@@ -576,7 +608,9 @@ void plot_views(const Report& report, const std::string& path) {
   const int ticks = static_cast<int>(std::min(axis_max, 15.0));
   Frame f = horizontal_frame(report, "Views per trial (mean, whiskers: +- 1 std)");
   x_axis(f, axis_max, std::max(ticks, 1), "viewpoints");
-  auto to_x = [&](double v) { return f.left + static_cast<int>(std::lround(f.width * v / axis_max)); };
+  auto to_x = [&](double v) {
+    return f.left + static_cast<int>(std::lround(f.width * v / axis_max));
+  };
   for (std::size_t i = 0; i < plot_rows(report); ++i) {
     const ReportGroup& g = report.groups[i];
     const int y0 = f.top + static_cast<int>(i) * 34 + 6;
@@ -586,7 +620,8 @@ void plot_views(const Report& report, const std::string& path) {
     if (g.views.n == 0) continue;
     cv::rectangle(f.img, {f.left, y0}, {to_x(g.views.mean), y1}, kBar, cv::FILLED);
     const int ym = (y0 + y1) / 2;
-    const int lo = to_x(std::max(0.0, g.views.mean - g.views.std)), hi = to_x(g.views.mean + g.views.std);
+    const int lo = to_x(std::max(0.0, g.views.mean - g.views.std)),
+              hi = to_x(g.views.mean + g.views.std);
     cv::line(f.img, {lo, ym}, {hi, ym}, kBlack, 1);
     cv::line(f.img, {lo, y0 + 5}, {lo, y1 - 5}, kBlack, 1);
     cv::line(f.img, {hi, y0 + 5}, {hi, y1 - 5}, kBlack, 1);
@@ -603,9 +638,11 @@ void plot_coverage(const Report& report, const std::string& path) {
   for (const auto& g : report.groups)
     if (!g.coverage.empty()) legend_w = std::max(legend_w, text_width(plot_label(report, g)));
   cv::Mat img(top + height + 70, left + width + legend_w + 70, CV_8UC3, kWhite);
-  put(img, "Target surface coverage vs. views (mean; finished trials carried forward)", {10, 28}, 0.6, kBlack);
+  put(img, "Target surface coverage vs. views (mean; finished trials carried forward)", {10, 28},
+      0.6, kBlack);
   auto to_x = [&](double v) {
-    return left + static_cast<int>(std::lround(width * (max_views > 1 ? (v - 1) / (max_views - 1) : 0.5)));
+    return left +
+           static_cast<int>(std::lround(width * (max_views > 1 ? (v - 1) / (max_views - 1) : 0.5)));
   };
   auto to_y = [&](double c) { return top + height - static_cast<int>(std::lround(height * c)); };
   for (int t = 0; t <= 10; ++t) {
@@ -621,8 +658,9 @@ void plot_coverage(const Report& report, const std::string& path) {
   }
   cv::rectangle(img, {left, top}, {left + width, top + height}, kBlack, 1);
   put(img, "view", {left + width / 2 - 15, top + height + 42});
-  const cv::Scalar palette[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214}, {189, 103, 148},
-                                {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
+  const cv::Scalar palette[] = {{180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},
+                                {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {127, 127, 127},
+                                {34, 189, 188},  {207, 190, 23}};
   int legend_y = top + 10;
   std::size_t series = 0;
   for (const auto& g : report.groups) {
@@ -632,7 +670,8 @@ void plot_coverage(const Report& report, const std::string& path) {
       const cv::Point p(to_x(static_cast<double>(v + 1)), to_y(g.coverage[v]));
       cv::circle(img, p, 3, c, cv::FILLED, cv::LINE_AA);
       if (v > 0)
-        cv::line(img, {to_x(static_cast<double>(v)), to_y(g.coverage[v - 1])}, p, c, 2, cv::LINE_AA);
+        cv::line(img, {to_x(static_cast<double>(v)), to_y(g.coverage[v - 1])}, p, c, 2,
+                 cv::LINE_AA);
     }
     cv::line(img, {left + width + 15, legend_y - 4}, {left + width + 35, legend_y - 4}, c, 2);
     put(img, plot_label(report, g), {left + width + 40, legend_y});
@@ -654,7 +693,8 @@ std::vector<std::string> write_report(const Report& report, const std::string& d
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
-    throw InputError(dir + ": cannot create the report folder" + (ec ? ": " + ec.message() : std::string()));
+    throw InputError(dir + ": cannot create the report folder" +
+                     (ec ? ": " + ec.message() : std::string()));
   std::vector<std::string> files;
   auto file = [&](const std::string& name) {
     files.push_back((fs::path(dir) / name).string());
@@ -665,8 +705,8 @@ std::vector<std::string> write_report(const Report& report, const std::string& d
   if (!report.groups.empty()) {
     plot_outcomes(report, file("outcomes.png"));
     plot_views(report, file("views.png"));
-    const bool any_coverage =
-        std::any_of(report.groups.begin(), report.groups.end(), [](const ReportGroup& g) { return !g.coverage.empty(); });
+    const bool any_coverage = std::any_of(report.groups.begin(), report.groups.end(),
+                                          [](const ReportGroup& g) { return !g.coverage.empty(); });
     if (any_coverage) plot_coverage(report, file("coverage.png"));
   }
   return files;

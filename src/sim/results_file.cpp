@@ -41,9 +41,10 @@ ResultsFile read_results_file(const std::string& path) {
         out.torn_text = data.substr(pos);
         break;
       }
-      throw InputError(path + ":" + std::to_string(line_no) +
-                       ": not a valid JSON record (only the last line can be torn by an interrupted run); "
-                       "fix or remove that line");
+      throw InputError(
+          path + ":" + std::to_string(line_no) +
+          ": not a valid JSON record (only the last line can be torn by an interrupted run); "
+          "fix or remove that line");
     }
     out.lines.push_back(line);
     pos = nl + 1;

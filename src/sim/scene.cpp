@@ -210,11 +210,13 @@ Scene scene_from_json(const std::string& text, const std::string& source,
                       const ObjectCatalog& catalog) {
   json root;
   try {
-    // Scenes nest 5 levels deep; a bound keeps the recursive dump() of error messages off the stack limit.
+    // Scenes nest 5 levels deep; a bound keeps the recursive dump() of error messages off the stack
+    // limit.
     constexpr int kMaxDepth = 64;
     root = json::parse(replace_non_finite_tokens(text), [&](int depth, json::parse_event_t, json&) {
       if (depth > kMaxDepth)
-        throw InputError(source + ": JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
+        throw InputError(source + ": JSON nested deeper than " + std::to_string(kMaxDepth) +
+                         " levels");
       return true;
     });
   } catch (const json::exception& e) {
@@ -329,8 +331,8 @@ void save_scene(const std::string& path, const Scene& scene) {
   if (!out) throw InputError(path + ": write failed");
 }
 
-VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog, const GridSpec& grid,
-                                 const Pose& T_world_target) {
+VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog,
+                                 const GridSpec& grid, const Pose& T_world_target) {
   if (scene.target_index < 0 || scene.target_index >= static_cast<int>(scene.objects.size()))
     throw InputError("scene " + scene.name + ": no target object");
   const SceneObject& target = scene.objects[static_cast<std::size_t>(scene.target_index)];
@@ -341,11 +343,13 @@ VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalo
   return out;
 }
 
-VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog, const GridSpec& grid) {
+VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog,
+                                 const GridSpec& grid) {
   if (scene.target_index < 0 || scene.target_index >= static_cast<int>(scene.objects.size()))
     throw InputError("scene " + scene.name + ": no target object");
-  return ground_truth_target_box(scene, catalog, grid,
-                                 scene.objects[static_cast<std::size_t>(scene.target_index)].T_world_object);
+  return ground_truth_target_box(
+      scene, catalog, grid,
+      scene.objects[static_cast<std::size_t>(scene.target_index)].T_world_object);
 }
 
 }  // namespace nbvgrasp::sim

@@ -25,8 +25,8 @@ std::string fmt(double x, int precision = 3) {
 Eigen::Matrix3d random_rotation(Rng& rng) {
   const double u1 = uniform(rng), u2 = uniform(rng), u3 = uniform(rng);
   const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
-  const Eigen::Quaterniond q(b * std::cos(2 * M_PI * u3), a * std::sin(2 * M_PI * u2), a * std::cos(2 * M_PI * u2),
-                             b * std::sin(2 * M_PI * u3));
+  const Eigen::Quaterniond q(b * std::cos(2 * M_PI * u3), a * std::sin(2 * M_PI * u2),
+                             a * std::cos(2 * M_PI * u2), b * std::sin(2 * M_PI * u3));
   return q.normalized().toRotationMatrix();
 }
 
@@ -59,8 +59,10 @@ bool overlap(const Footprint& a, const Footprint& b) {
   for (const Footprint* f : {&a, &b})
     for (int k = 0; k < 2; ++k) {
       const Eigen::Vector2d& n = f->axis[k];
-      const double ra = a.half[0] * std::abs(a.axis[0].dot(n)) + a.half[1] * std::abs(a.axis[1].dot(n));
-      const double rb = b.half[0] * std::abs(b.axis[0].dot(n)) + b.half[1] * std::abs(b.axis[1].dot(n));
+      const double ra =
+          a.half[0] * std::abs(a.axis[0].dot(n)) + a.half[1] * std::abs(a.axis[1].dot(n));
+      const double rb =
+          b.half[0] * std::abs(b.axis[0].dot(n)) + b.half[1] * std::abs(b.axis[1].dot(n));
       if (std::abs(d.dot(n)) > ra + rb) return false;
     }
   return true;
@@ -73,41 +75,49 @@ bool inside_workspace_xy(const Eigen::Vector3d& p, const WorkspaceConfig& w) {
 
 }  // namespace
 
-double initial_view_occlusion(const Scene& scene, const ObjectCatalog& catalog, const Config& config, int target,
-                              int samples, std::uint64_t seed, eval::MeshQueryCache* cache) {
+double initial_view_occlusion(const Scene& scene, const ObjectCatalog& catalog,
+                              const Config& config, int target, int samples, std::uint64_t seed,
+                              eval::MeshQueryCache* cache) {
   std::vector<eval::PosedMesh> posed;
-  for (const auto& o : scene.objects) posed.push_back({&catalog.render_mesh(o.id), o.T_world_object});
+  for (const auto& o : scene.objects)
+    posed.push_back({&catalog.render_mesh(o.id), o.T_world_object});
   const eval::SceneGeometry geometry(posed, true, 0.0, cache);
-  const Pose camera =
-      hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius,
-                      deg_to_rad(config.planner.initial_azimuth_deg), deg_to_rad(config.planner.initial_elevation_deg));
+  const Pose camera = hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius,
+                                      deg_to_rad(config.planner.initial_azimuth_deg),
+                                      deg_to_rad(config.planner.initial_elevation_deg));
   eval::VisibilityOptions vo;
   vo.samples = samples;
   vo.near = config.camera.near;
   vo.far = config.camera.far;
   Rng rng = make_rng(seed, "occlusion-" + std::to_string(target));
-  return eval::target_visibility(geometry, target, camera, config.camera.intrinsics, rng, vo).occluded_fraction();
+  return eval::target_visibility(geometry, target, camera, config.camera.intrinsics, rng, vo)
+      .occluded_fraction();
 }
 
-SceneGenerator::SceneGenerator(const ObjectCatalog& catalog, Config config, SceneGeneratorOptions options)
+SceneGenerator::SceneGenerator(const ObjectCatalog& catalog, Config config,
+                               SceneGeneratorOptions options)
     : catalog_(catalog),
       config_(std::move(config)),
       options_(std::move(options)),
       cache_(std::make_unique<eval::MeshQueryCache>()) {
   if (options_.kind != "packed" && options_.kind != "pile")
-    throw InputError("scene generation: unknown kind '" + options_.kind + "'; expected packed or pile");
+    throw InputError("scene generation: unknown kind '" + options_.kind +
+                     "'; expected packed or pile");
   if (options_.min_objects < 1 || options_.max_objects < options_.min_objects)
     throw InputError("scene generation: object counts must satisfy 1 <= min (" +
-                     std::to_string(options_.min_objects) + ") <= max (" + std::to_string(options_.max_objects) +
-                     ")");
-  if (!(options_.min_occlusion >= 0.0 && options_.min_occlusion <= 1.0) || options_.occlusion_samples < 1 ||
-      options_.max_attempts < 1)
-    throw InputError("scene generation: min_occlusion must be in [0, 1], occlusion_samples and max_attempts >= 1");
+                     std::to_string(options_.min_objects) + ") <= max (" +
+                     std::to_string(options_.max_objects) + ")");
+  if (!(options_.min_occlusion >= 0.0 && options_.min_occlusion <= 1.0) ||
+      options_.occlusion_samples < 1 || options_.max_attempts < 1)
+    throw InputError(
+        "scene generation: min_occlusion must be in [0, 1], occlusion_samples and max_attempts >= "
+        "1");
   if (options_.object_ids.empty()) {
     for (const auto& id : catalog_.ids())
       if (catalog_.get(id).extents().maxCoeff() <= options_.max_object_extent) pool_.push_back(id);
   } else {
-    for (const auto& id : options_.object_ids) catalog_.get(id);  // throws NotFoundError listing the ids
+    for (const auto& id : options_.object_ids)
+      catalog_.get(id);  // throws NotFoundError listing the ids
     pool_ = options_.object_ids;
   }
   if (static_cast<int>(pool_.size()) < options_.max_objects)
@@ -132,8 +142,8 @@ GeneratedScene SceneGenerator::generate(std::uint64_t seed) const {
     };
 
     // Draw the objects (without replacement).
-    const int n = options_.min_objects +
-                  static_cast<int>(uniform_index(rng, options_.max_objects - options_.min_objects + 1));
+    const int n = options_.min_objects + static_cast<int>(uniform_index(
+                                             rng, options_.max_objects - options_.min_objects + 1));
     std::vector<std::string> pool = pool_;
     std::vector<std::string> chosen;
     for (int i = 0; i < n; ++i) {
@@ -155,8 +165,10 @@ GeneratedScene SceneGenerator::generate(std::uint64_t seed) const {
           T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
           // Footprint extent around the object origin.
           const Aabb local = world_box(info, T);
-          const double x_lo = W.origin.x() + margin - local.min.x(), x_hi = W.origin.x() + W.size - margin - local.max.x();
-          const double y_lo = W.origin.y() + margin - local.min.y(), y_hi = W.origin.y() + W.size - margin - local.max.y();
+          const double x_lo = W.origin.x() + margin - local.min.x(),
+                       x_hi = W.origin.x() + W.size - margin - local.max.x();
+          const double y_lo = W.origin.y() + margin - local.min.y(),
+                       y_hi = W.origin.y() + W.size - margin - local.max.y();
           if (x_lo > x_hi || y_lo > y_hi) break;  // does not fit at this yaw or any
           T.translation() = Eigen::Vector3d(uniform(rng, x_lo, x_hi), uniform(rng, y_lo, y_hi),
                                             -info.bbox_min.z() + 0.001);
@@ -167,25 +179,29 @@ GeneratedScene SceneGenerator::generate(std::uint64_t seed) const {
           f.axis[1] = T.linear().col(1).head<2>();
           f.half[0] = 0.5 * info.extents().x() + 0.5 * options_.placement_clearance;
           f.half[1] = 0.5 * info.extents().y() + 0.5 * options_.placement_clearance;
-          if (std::any_of(placed.begin(), placed.end(), [&](const Footprint& o) { return overlap(f, o); })) continue;
+          if (std::any_of(placed.begin(), placed.end(),
+                          [&](const Footprint& o) { return overlap(f, o); }))
+            continue;
           placed.push_back(f);
           scene.objects.push_back({id, T});
           break;
         }
       }
     } else {
-      // Pile: random orientations above the centre, each raised until its box clears the ones below.
+      // Pile: random orientations above the centre, each raised until its box clears the ones
+      // below.
       std::vector<Aabb> boxes;
       for (const auto& id : chosen) {
         const ObjectInfo& info = catalog_.get(id);
         Pose T = Pose::Identity();
         T.linear() = random_rotation(rng);
-        T.translation() = Eigen::Vector3d(c.x() + uniform(rng, -0.06, 0.06), c.y() + uniform(rng, -0.06, 0.06), 0.0);
+        T.translation() = Eigen::Vector3d(c.x() + uniform(rng, -0.06, 0.06),
+                                          c.y() + uniform(rng, -0.06, 0.06), 0.0);
         Aabb box = world_box(info, T);
         double z = 0.002 - box.min.z();
         for (const Aabb& o : boxes) {
-          const bool xy = box.min.x() <= o.max.x() && o.min.x() <= box.max.x() && box.min.y() <= o.max.y() &&
-                          o.min.y() <= box.max.y();
+          const bool xy = box.min.x() <= o.max.x() && o.min.x() <= box.max.x() &&
+                          box.min.y() <= o.max.y() && o.min.y() <= box.max.y();
           if (xy) z = std::max(z, o.max.z() + 0.005 - box.min.z());
         }
         T.translation().z() = z;
@@ -194,7 +210,8 @@ GeneratedScene SceneGenerator::generate(std::uint64_t seed) const {
       }
     }
     if (static_cast<int>(scene.objects.size()) < options_.min_objects) {
-      reject("only " + std::to_string(scene.objects.size()) + " of " + std::to_string(n) + " objects could be placed");
+      reject("only " + std::to_string(scene.objects.size()) + " of " + std::to_string(n) +
+             " objects could be placed");
       continue;
     }
 
@@ -231,7 +248,8 @@ GeneratedScene SceneGenerator::generate(std::uint64_t seed) const {
       continue;
     }
     const double settle_time = backend->time();
-    // Resting objects may sleep, and a sleeping pair lists no contact: one awake step lists them all.
+    // Resting objects may sleep, and a sleeping pair lists no contact: one awake step lists them
+    // all.
     backend->wake_objects();
     backend->step(config_.physics.time_step);
 
@@ -285,11 +303,12 @@ GeneratedScene SceneGenerator::generate(std::uint64_t seed) const {
     return result;
   }
   std::string why;
-  for (std::size_t i = result.rejections.size() > 5 ? result.rejections.size() - 5 : 0; i < result.rejections.size();
-       ++i)
+  for (std::size_t i = result.rejections.size() > 5 ? result.rejections.size() - 5 : 0;
+       i < result.rejections.size(); ++i)
     why += "; " + result.rejections[i];
-  throw InfeasibleError("scene generation (seed " + std::to_string(seed) + ", " + options_.kind + "): no scene accepted in " +
-                        std::to_string(options_.max_attempts) + " attempts" + why);
+  throw InfeasibleError("scene generation (seed " + std::to_string(seed) + ", " + options_.kind +
+                        "): no scene accepted in " + std::to_string(options_.max_attempts) +
+                        " attempts" + why);
 }
 
 }  // namespace nbvgrasp::sim

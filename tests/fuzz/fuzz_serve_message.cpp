@@ -42,12 +42,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const nlohmann::json j = nlohmann::json::parse(reply);  // throws (a finding) if not JSON
     fuzz::require(j.is_object() && j.contains("type"), "reply is an object with a type");
     const std::string type = j["type"];
-    fuzz::require(type == "result" || type == "error" || type == "status" || type == "reset" || type == "bye", "known reply type");
+    fuzz::require(
+        type == "result" || type == "error" || type == "status" || type == "reset" || type == "bye",
+        "known reply type");
     if (type == "error") {
       fuzz::require(s.errors() == errors + 1, "one error per bad line");
       const replay::FrameReport after = s.session().pipeline().report();
-      fuzz::require(after.tsdf_hash == before.tsdf_hash && after.semantic_hash == before.semantic_hash,
-                    "an error leaves the map unchanged");
+      fuzz::require(
+          after.tsdf_hash == before.tsdf_hash && after.semantic_hash == before.semantic_hash,
+          "an error leaves the map unchanged");
     }
     if (s.done()) {
       // A quit ends the stream; start a fresh state for the next input.

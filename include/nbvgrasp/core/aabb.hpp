@@ -17,7 +17,9 @@ struct Aabb {
 
   bool empty() const { return (min.array() > max.array()).any(); }
   Eigen::Vector3d center() const { return 0.5 * (min + max); }
-  Eigen::Vector3d extents() const { return empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(max - min); }
+  Eigen::Vector3d extents() const {
+    return empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(max - min);
+  }
   double volume() const { return empty() ? 0.0 : extents().prod(); }
 
   /// Closed-interval containment: points on the faces are inside.
@@ -38,10 +40,10 @@ struct Aabb {
            (other.min.array() <= max.array()).all();
   }
 
-  /// Slab test of the ray origin + t * direction against the box. On a hit returns true and the entry
-  /// and exit parameters (t_enter may be negative when the origin is inside).
-  bool intersect_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double* t_enter,
-                     double* t_exit) const;
+  /// Slab test of the ray origin + t * direction against the box. On a hit returns true and the
+  /// entry and exit parameters (t_enter may be negative when the origin is inside).
+  bool intersect_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                     double* t_enter, double* t_exit) const;
 };
 
 }  // namespace nbvgrasp

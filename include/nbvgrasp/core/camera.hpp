@@ -4,9 +4,10 @@
 
 namespace nbvgrasp {
 
-/// Pinhole camera model without distortion, OpenCV convention: the optical frame has x right, y down,
-/// z forward, and pixel (u, v) = (column, row) has its centre at integer coordinates, so a point on the
-/// optical axis projects to (cx, cy). The pixel that sees the ray through (u, v) is round(u), round(v).
+/// Pinhole camera model without distortion, OpenCV convention: the optical frame has x right, y
+/// down, z forward, and pixel (u, v) = (column, row) has its centre at integer coordinates, so a
+/// point on the optical axis projects to (cx, cy). The pixel that sees the ray through (u, v) is
+/// round(u), round(v).
 struct PinholeIntrinsics {
   int width = 640;
   int height = 480;
@@ -15,16 +16,19 @@ struct PinholeIntrinsics {
   double cx = 319.5;
   double cy = 236.4;
 
-  /// Throws InputError when the size is not positive or a focal length/centre is not finite and positive.
+  /// Throws InputError when the size is not positive or a focal length/centre is not finite and
+  /// positive.
   void validate() const;
 
   Eigen::Matrix3d matrix() const;
 
   /// Projects a point in camera coordinates to continuous pixel coordinates; requires p.z() > 0.
   Eigen::Vector2d project(const Eigen::Vector3d& p_camera) const {
-    return Eigen::Vector2d(fx * p_camera.x() / p_camera.z() + cx, fy * p_camera.y() / p_camera.z() + cy);
+    return Eigen::Vector2d(fx * p_camera.x() / p_camera.z() + cx,
+                           fy * p_camera.y() / p_camera.z() + cy);
   }
-  /// Camera-frame point at depth z (along the optical axis, not along the ray) seen at pixel (u, v).
+  /// Camera-frame point at depth z (along the optical axis, not along the ray) seen at pixel (u,
+  /// v).
   Eigen::Vector3d back_project(double u, double v, double z) const {
     return Eigen::Vector3d((u - cx) * z / fx, (v - cy) * z / fy, z);
   }

@@ -13,47 +13,47 @@ namespace nbvgrasp {
 /// Workspace W: the axis-aligned cube that the TSDF, semantic grid and view sampling cover.
 struct WorkspaceConfig {
   Eigen::Vector3d origin{0.35, -0.15, -0.05};  ///< minimum corner (m), world frame
-  double size = 0.3;                            ///< side (m); paper Table 1 "TSDF size"
+  double size = 0.3;                           ///< side (m); paper Table 1 "TSDF size"
   Eigen::Vector3d center() const { return origin + Eigen::Vector3d::Constant(0.5 * size); }
 };
 
 struct TsdfConfig {
-  int resolution = 40;              ///< voxels per side; paper Table 1
-  double truncation_voxels = 4.0;   ///< truncation distance in voxels (3 cm at 7.5 mm)
-  double max_depth = 2.0;           ///< depth beyond this (m) is ignored
+  int resolution = 40;             ///< voxels per side; paper Table 1
+  double truncation_voxels = 4.0;  ///< truncation distance in voxels (3 cm at 7.5 mm)
+  double max_depth = 2.0;          ///< depth beyond this (m) is ignored
 };
 
 struct CameraConfig {
-  PinholeIntrinsics intrinsics;     ///< D435 depth stream defaults
-  double near = 0.1;                ///< renderer clipping (m)
+  PinholeIntrinsics intrinsics;  ///< D435 depth stream defaults
+  double near = 0.1;             ///< renderer clipping (m)
   double far = 2.0;
-  std::string depth_noise = "none"; ///< none | dex | stereo
+  std::string depth_noise = "none";  ///< none | dex | stereo
 };
 
 /// 2D detector settings; tau_p applies to whatever detector runs.
 struct DetectorConfig {
-  std::string name = "oracle";           ///< oracle | noisy | files
-  double confidence_threshold = 0.3;     ///< tau_p, paper Table 1
+  std::string name = "oracle";        ///< oracle | noisy | files
+  double confidence_threshold = 0.3;  ///< tau_p, paper Table 1
   // `noisy` detector model (see docs/DETECTORS.md).
-  int min_visible_pixels = 150;          ///< fewer visible target pixels: missed
-  double full_confidence_pixels = 3000;  ///< visible pixels at which confidence saturates
-  double confidence_noise = 0.05;        ///< std of additive confidence noise
-  double false_positive_rate = 0.1;      ///< per other visible object and frame
+  int min_visible_pixels = 150;             ///< fewer visible target pixels: missed
+  double full_confidence_pixels = 3000;     ///< visible pixels at which confidence saturates
+  double confidence_noise = 0.05;           ///< std of additive confidence noise
+  double false_positive_rate = 0.1;         ///< per other visible object and frame
   double false_positive_confidence = 0.25;  ///< mean confidence of false positives
-  double false_positive_spread = 0.08;   ///< std of false-positive confidence
+  double false_positive_spread = 0.08;      ///< std of false-positive confidence
 };
 
 struct PlannerConfig {
-  std::string policy = "semantic";   ///< initial | top | random | geometric-bbox | semantic
-  double hemisphere_radius = 0.45;   ///< R_s (m), paper Table 1
+  std::string policy = "semantic";  ///< initial | top | random | geometric-bbox | semantic
+  double hemisphere_radius = 0.45;  ///< R_s (m), paper Table 1
   int num_candidates = 64;
   double min_elevation_deg = 20.0;
-  double initial_azimuth_deg = 180.0;   ///< robot side
+  double initial_azimuth_deg = 180.0;  ///< robot side
   double initial_elevation_deg = 40.0;
-  double alpha = 0.5;                ///< semantic IG weight, paper Table 1
-  int max_views = 15;                ///< paper Table 1
-  bool count_unobserved = false;     ///< also count unobserved voxels as gain
-  int ray_stride_px = 0;             ///< pixel stride of IG rays; 0 = about one ray per voxel at R_s
+  double alpha = 0.5;             ///< semantic IG weight, paper Table 1
+  int max_views = 15;             ///< paper Table 1
+  bool count_unobserved = false;  ///< also count unobserved voxels as gain
+  int ray_stride_px = 0;          ///< pixel stride of IG rays; 0 = about one ray per voxel at R_s
   /// Policy updates ("ticks", one view each) per second of the closed loop. 1 Hz is inferred from
   /// the paper's Table 2 (8.85 views in 8.74 s at 5 cm/s); active_grasp runs 4 Hz.
   double rate_hz = 1.0;
@@ -70,44 +70,44 @@ struct PlannerConfig {
 
 struct GraspConfig {
   std::string detector = "antipodal";
-  double quality_threshold = 0.7;    ///< tau_q, paper Table 1
-  int stability_window = 5;          ///< T, paper Table 1
+  double quality_threshold = 0.7;  ///< tau_q, paper Table 1
+  int stability_window = 5;        ///< T, paper Table 1
   double stability_radius_voxels = 2.0;
-  bool stability_consecutive = true; ///< the T supporting views must be consecutive
+  bool stability_consecutive = true;  ///< the T supporting views must be consecutive
   /// position: the same grasp within the radius in T ticks; quality: active_grasp's rule (the best
   /// grasp's voxel holds a valid grasp in each of the last T ticks, mean quality above tau_q).
   std::string stability_rule = "position";
-  double friction_coefficient = 0.5; ///< friction cone used by the analytic detector
+  double friction_coefficient = 0.5;  ///< friction cone used by the analytic detector
   /// Weights of the `vgn` detector (scripts/convert_vgn_weights.py output); empty = none.
   std::string vgn_model;
 };
 
 struct MotionConfig {
-  double linear_velocity = 0.05;     ///< camera speed between views (m/s), paper Table 1
-  double angular_velocity = 0.5;     ///< cap on camera rotation speed (rad/s)
-  double frame_rate = 4.0;           ///< frames integrated per second during motion (Hz)
+  double linear_velocity = 0.05;  ///< camera speed between views (m/s), paper Table 1
+  double angular_velocity = 0.5;  ///< cap on camera rotation speed (rad/s)
+  double frame_rate = 4.0;        ///< frames integrated per second during motion (Hz)
 };
 
 /// Grasp execution (DESIGN section 6).
 struct ExecutionConfig {
   double pregrasp_distance = 0.05;
   double approach_velocity = 0.05;
-  double grasp_force = 10.0;         ///< N
-  double gripper_speed = 0.05;       ///< m/s per finger
+  double grasp_force = 10.0;    ///< N
+  double gripper_speed = 0.05;  ///< m/s per finger
   double lift_height = 0.10;
-  double hold_time = 1.0;            ///< s
-  double success_height = 0.05;      ///< target must end this far above its start
+  double hold_time = 1.0;        ///< s
+  double success_height = 0.05;  ///< target must end this far above its start
 };
 
 struct PhysicsConfig {
-  std::string backend = "ode";       ///< ode | simbody
-  double time_step = 0.002;          ///< s
-  double friction = 1.0;             ///< object-finger / object-object coefficient
+  std::string backend = "ode";  ///< ode | simbody
+  double time_step = 0.002;     ///< s
+  double friction = 1.0;        ///< object-finger / object-object coefficient
   double table_friction = 0.8;
-  double rolling_friction = 0.001;   ///< ODE rhoN
+  double rolling_friction = 0.001;  ///< ODE rhoN
   double contact_erp = 0.2;
   double contact_cfm = 1e-4;
-  double settle_time = 2.0;          ///< max simulated time to let a scene come to rest (s)
+  double settle_time = 2.0;  ///< max simulated time to let a scene come to rest (s)
   /// Resting objects sleep (ODE auto-disable): an object slower than both speeds for sleep_time is
   /// left out of the solver until something awake touches it. 0 speed = never sleep.
   double sleep_speed = 0.005;         ///< m/s
@@ -115,8 +115,8 @@ struct PhysicsConfig {
   double sleep_time = 0.2;            ///< s
 };
 
-/// Every parameter of a trial. Defaults are the paper's Table 1 plus DESIGN.md's; data/configs/paper.yaml
-/// writes them out. Keys are "section.name" (e.g. planner.alpha).
+/// Every parameter of a trial. Defaults are the paper's Table 1 plus DESIGN.md's;
+/// data/configs/paper.yaml writes them out. Keys are "section.name" (e.g. planner.alpha).
 struct Config {
   WorkspaceConfig workspace;
   TsdfConfig tsdf;

@@ -12,7 +12,8 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
-/// Bad user input: a malformed or missing file, a field of the wrong type, a NaN where a number is needed.
+/// Bad user input: a malformed or missing file, a field of the wrong type, a NaN where a number is
+/// needed.
 class InputError : public Error {
  public:
   using Error::Error;

@@ -20,12 +20,14 @@ Pose parse_pose(const std::string& text, const std::string& what = "pose");
 /// Formats a pose as "x,y,z,qx,qy,qz,qw" with round-trip precision.
 std::string format_pose(const Pose& pose);
 
-/// Quaternion coefficients (x, y, z, w) of a pose's rotation, with w >= 0 for a unique representation.
+/// Quaternion coefficients (x, y, z, w) of a pose's rotation, with w >= 0 for a unique
+/// representation.
 Eigen::Vector4d quat_xyzw(const Pose& pose);
 
 /// Camera pose (OpenCV optical frame: x right, y down, z forward) at `eye` looking at `target`.
-/// The image "up" (-y) is aligned as well as possible with `up`; when the view direction is parallel
-/// to `up`, the world x axis is used as a fallback so the result is always a valid rotation.
+/// The image "up" (-y) is aligned as well as possible with `up`; when the view direction is
+/// parallel to `up`, the world x axis is used as a fallback so the result is always a valid
+/// rotation.
 Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
              const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ());
 
@@ -48,10 +50,11 @@ inline double rad_to_deg(double rad) { return rad * 180.0 / M_PI; }
 
 namespace nbvgrasp {
 
-/// Camera pose on a sphere of `radius` around `center`, looking at the centre. Azimuth is measured in
-/// the world xy-plane from +x (180 deg = the robot side, -x from the centre), elevation from the
-/// xy-plane (90 deg = straight above). The image is upright (image up toward world +z) except at the
-/// pole, where image up points toward +x (away from the robot base).
-Pose hemisphere_view(const Eigen::Vector3d& center, double radius, double azimuth_rad, double elevation_rad);
+/// Camera pose on a sphere of `radius` around `center`, looking at the centre. Azimuth is measured
+/// in the world xy-plane from +x (180 deg = the robot side, -x from the centre), elevation from the
+/// xy-plane (90 deg = straight above). The image is upright (image up toward world +z) except at
+/// the pole, where image up points toward +x (away from the robot base).
+Pose hemisphere_view(const Eigen::Vector3d& center, double radius, double azimuth_rad,
+                     double elevation_rad);
 
 }  // namespace nbvgrasp

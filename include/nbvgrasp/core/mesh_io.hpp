@@ -13,7 +13,8 @@ namespace nbvgrasp {
 /// naming the file and what is wrong.
 TriangleMesh read_ply(const std::string& path);
 
-/// Reads the `v` and `f` lines of a Wavefront OBJ file (1-based or negative indices, polygons fanned).
+/// Reads the `v` and `f` lines of a Wavefront OBJ file (1-based or negative indices, polygons
+/// fanned).
 TriangleMesh read_obj(const std::string& path);
 
 /// Reads a mesh by extension: .ply or .obj (other formats go through the CGAL-based preparation).

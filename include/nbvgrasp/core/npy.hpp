@@ -10,7 +10,8 @@ namespace nbvgrasp {
 /// Supported element types: float, double, uint8_t, uint16_t, int32_t. shape's product must equal
 /// data.size(); throws InputError otherwise or when the file cannot be written.
 template <class T>
-void write_npy(const std::string& path, const std::vector<T>& data, const std::vector<std::size_t>& shape);
+void write_npy(const std::string& path, const std::vector<T>& data,
+               const std::vector<std::size_t>& shape);
 
 /// Reads a .npy written by write_npy (same dtype required); returns the shape in *shape.
 template <class T>

@@ -17,13 +17,14 @@ struct ObjectInfo {
   std::string id;          ///< e.g. "005_tomato_soup_can"
   std::string class_name;  ///< text prompt, e.g. "tomato soup can"
   double mass = 0.0;       ///< kg
-  Eigen::Vector3d com = Eigen::Vector3d::Zero();  ///< in the object frame (zero for prepared meshes)
+  Eigen::Vector3d com =
+      Eigen::Vector3d::Zero();  ///< in the object frame (zero for prepared meshes)
   Eigen::Matrix3d inertia = Eigen::Matrix3d::Identity();  ///< about the COM, object axes (kg m^2)
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero();     ///< object frame (m)
   Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero();
-  Eigen::Vector3d color = Eigen::Vector3d::Constant(0.5); ///< sRGB in [0, 1]
-  double volume = 0.0;     ///< m^3
-  bool graspable = false;  ///< smallest extent below 0.075 m
+  Eigen::Vector3d color = Eigen::Vector3d::Constant(0.5);  ///< sRGB in [0, 1]
+  double volume = 0.0;                                     ///< m^3
+  bool graspable = false;                                  ///< smallest extent below 0.075 m
   std::string render_mesh;     ///< file name, relative to the catalog directory
   std::string collision_mesh;  ///< file name, relative to the catalog directory
   std::string source;          ///< provenance of the raw mesh
@@ -56,7 +57,8 @@ class ObjectCatalog {
 
   /// Adds an object (used by tests and by `objects prepare`).
   void add(const ObjectInfo& info);
-  /// Registers an in-memory mesh for an object instead of reading its file (tests, synthetic shapes).
+  /// Registers an in-memory mesh for an object instead of reading its file (tests, synthetic
+  /// shapes).
   void set_meshes(const std::string& id, TriangleMesh render, TriangleMesh collision);
   void set_directory(const std::string& dir) { directory_ = dir; }
 
@@ -74,16 +76,18 @@ class ObjectCatalog {
 /// Result of checking one catalog object's meshes and inertials.
 struct ObjectCheck {
   std::string id;
-  std::string file;    ///< the offending file when !ok
+  std::string file;  ///< the offending file when !ok
   bool ok = true;
   std::string problem;
 };
 
 /// Checks every object: both meshes readable, closed, 2-manifold, consistently oriented, positive
-/// volume, mass positive and inertia symmetric positive definite (and satisfying the triangle inequality).
+/// volume, mass positive and inertia symmetric positive definite (and satisfying the triangle
+/// inequality).
 std::vector<ObjectCheck> check_catalog(const ObjectCatalog& catalog);
 
-/// The data directory: $NBVGRASP_DATA_DIR if set, else the source tree's data/ baked in at build time.
+/// The data directory: $NBVGRASP_DATA_DIR if set, else the source tree's data/ baked in at build
+/// time.
 std::string default_data_dir();
 
 }  // namespace nbvgrasp

@@ -13,8 +13,8 @@ using Rng = std::mt19937_64;
 /// SplitMix64 finaliser: a well-mixed 64-bit hash of x.
 std::uint64_t mix64(std::uint64_t x);
 
-/// Seed of an independent stream: the same (seed, stream name) always gives the same value, different
-/// names give decorrelated streams (e.g. "scene", "detector", "noise").
+/// Seed of an independent stream: the same (seed, stream name) always gives the same value,
+/// different names give decorrelated streams (e.g. "scene", "detector", "noise").
 std::uint64_t derive_seed(std::uint64_t seed, std::string_view stream);
 
 /// A generator for stream `stream` of `seed`.

@@ -28,11 +28,11 @@ struct TriangleMesh {
 
 /// Topology of a mesh as indexed (no welding by position).
 struct MeshTopology {
-  std::size_t boundary_edges = 0;      ///< edges used by one face
-  std::size_t nonmanifold_edges = 0;   ///< edges used by more than two faces
-  std::size_t misoriented_edges = 0;   ///< two-face edges traversed in the same direction by both
-  std::size_t degenerate_faces = 0;    ///< repeated vertex index or area below 1e-14 m^2
-  std::size_t invalid_indices = 0;     ///< face indices outside the vertex array
+  std::size_t boundary_edges = 0;     ///< edges used by one face
+  std::size_t nonmanifold_edges = 0;  ///< edges used by more than two faces
+  std::size_t misoriented_edges = 0;  ///< two-face edges traversed in the same direction by both
+  std::size_t degenerate_faces = 0;   ///< repeated vertex index or area below 1e-14 m^2
+  std::size_t invalid_indices = 0;    ///< face indices outside the vertex array
   std::size_t nonfinite_vertices = 0;
   bool closed() const { return boundary_edges == 0; }
   bool manifold() const { return nonmanifold_edges == 0 && misoriented_edges == 0; }

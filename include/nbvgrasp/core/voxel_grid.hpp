@@ -40,8 +40,8 @@ struct VoxelBox {
 
 /// Dense regular grid over an axis-aligned box: n voxels per side of a cube of side `size` whose
 /// minimum corner is `origin`. Voxel (i, j, k) covers [origin + i*h, origin + (i+1)*h) per axis and
-/// its centre is origin + (i + 0.5) h. Linear order is C order over [x][y][z] (z fastest), the order
-/// the .npy exports use.
+/// its centre is origin + (i + 0.5) h. Linear order is C order over [x][y][z] (z fastest), the
+/// order the .npy exports use.
 class GridSpec {
  public:
   GridSpec() = default;

@@ -22,14 +22,15 @@ struct MeshPreparationOptions {
 };
 
 struct PreparedMesh {
-  TriangleMesh render;     ///< closed, oriented, full detail
-  TriangleMesh collision;  ///< closed 2-manifold, at most max_collision_faces faces
+  TriangleMesh render;               ///< closed, oriented, full detail
+  TriangleMesh collision;            ///< closed 2-manifold, at most max_collision_faces faces
   std::vector<std::string> repairs;  ///< what was done, for the log
 };
 
 /// Repairs a raw mesh into a render mesh (merge duplicate points, drop degenerate faces, orient,
-/// alpha-wrap only when that is not enough) and builds a simplified collision mesh (alpha wrap, then
-/// Garland-Heckbert edge collapse). Throws InputError naming `name` when no valid mesh results.
+/// alpha-wrap only when that is not enough) and builds a simplified collision mesh (alpha wrap,
+/// then Garland-Heckbert edge collapse). Throws InputError naming `name` when no valid mesh
+/// results.
 PreparedMesh prepare_mesh(const TriangleMesh& raw, const std::string& name,
                           const MeshPreparationOptions& options = {});
 

@@ -37,32 +37,33 @@ struct FrameResult {
 
 /// Grasps the arm can execute: given the eq. 6-valid grasps (best first), returns the ones it keeps
 /// (best first) and may count what it dropped. Empty function = every grasp is kept (no arm).
-using GraspReachability = std::function<std::vector<grasp::Grasp>(const std::vector<grasp::Grasp>&)>;
+using GraspReachability =
+    std::function<std::vector<grasp::Grasp>(const std::vector<grasp::Grasp>&)>;
 
 /// What one policy update ("tick", one view) saw and decided.
 struct TickResult {
   enum class Decision { kMove, kGrasp, kAbort };
-  int tick = 0;                        ///< 1-based; = views so far
+  int tick = 0;                            ///< 1-based; = views so far
   Pose T_world_camera = Pose::Identity();  ///< the (believed) camera pose the tick was taken at
-  std::size_t semantic_voxels = 0;     ///< |S_t| of the target class
-  VoxelBox b_t;                        ///< B_t of the target class
-  int grasp_candidates = 0;            ///< detector output
-  int valid_grasps = 0;                ///< after eq. 6 and the reachability check
-  int unreachable_grasps = 0;          ///< eq. 6-valid grasps the reachability check dropped
+  std::size_t semantic_voxels = 0;         ///< |S_t| of the target class
+  VoxelBox b_t;                            ///< B_t of the target class
+  int grasp_candidates = 0;                ///< detector output
+  int valid_grasps = 0;                    ///< after eq. 6 and the reachability check
+  int unreachable_grasps = 0;              ///< eq. 6-valid grasps the reachability check dropped
   std::vector<std::pair<std::string, std::size_t>> grasp_rejections;  ///< detector diagnostics
-  double best_quality = 0.0;           ///< best valid grasp quality (0 if none)
-  int stability_support = 0;           ///< supporting ticks of the stability candidate
+  double best_quality = 0.0;  ///< best valid grasp quality (0 if none)
+  int stability_support = 0;  ///< supporting ticks of the stability candidate
   Decision decision = Decision::kAbort;
-  std::string reason;                  ///< for a person: why this decision
-  std::optional<grasp::Grasp> grasp;   ///< the grasp to execute (kGrasp)
+  std::string reason;                 ///< for a person: why this decision
+  std::optional<grasp::Grasp> grasp;  ///< the grasp to execute (kGrasp)
   /// kMove: position in the candidate list of x_d (the view the camera is driven toward now).
   int target = -1;
-  bool replanned = false;              ///< kMove: x_d was chosen anew at this tick
+  bool replanned = false;  ///< kMove: x_d was chosen anew at this tick
   /// Combined gain per candidate when the policy scored them at this tick (NaN = excluded); empty
   /// when the tick kept its target without scoring (random, or a decision without motion).
   std::vector<double> gains;
-  double grasp_ms = 0.0;               ///< grasp detection + filter + reachability + stability
-  double policy_ms = 0.0;              ///< information gain / view choice
+  double grasp_ms = 0.0;   ///< grasp detection + filter + reachability + stability
+  double policy_ms = 0.0;  ///< information gain / view choice
 };
 
 const char* to_string(TickResult::Decision decision);

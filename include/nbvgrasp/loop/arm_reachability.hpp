@@ -23,7 +23,8 @@ class ArmGraspReachability {
   ArmGraspReachability(const robot::PandaModel& model, const ExecutionConfig& execution);
 
   /// The reachable grasps of `valid` (best first), from configuration `q`.
-  std::vector<grasp::Grasp> operator()(const robot::Joints& q, const std::vector<grasp::Grasp>& valid) const;
+  std::vector<grasp::Grasp> operator()(const robot::Joints& q,
+                                       const std::vector<grasp::Grasp>& valid) const;
   bool arm_clears_table(const robot::Joints& q) const;
 
  private:

@@ -39,42 +39,43 @@ const char* to_string(TrialOutcome outcome);
 /// What one policy update ("tick" = one view) of a trial saw and decided, and how the camera got
 /// there from the previous tick.
 struct TickRecord {
-  int view = 0;                       ///< 1-based tick number; the first tick is view 1
-  Pose T_world_camera = Pose::Identity();  ///< the believed camera pose the tick was taken at
+  int view = 0;                                 ///< 1-based tick number; the first tick is view 1
+  Pose T_world_camera = Pose::Identity();       ///< the believed camera pose the tick was taken at
   Pose T_world_camera_true = Pose::Identity();  ///< the engine's camera pose (sensor) at the tick
-  double time = 0.0;                  ///< simulated time of the tick since the first tick (s)
-  double path_length = 0.0;           ///< camera path travelled since the previous tick (m)
-  int frames_integrated = 0;          ///< frames fused since the previous tick, this tick's included
-  double motion_time = 0.0;           ///< simulated time of motion since the previous tick (s)
+  double time = 0.0;          ///< simulated time of the tick since the first tick (s)
+  double path_length = 0.0;   ///< camera path travelled since the previous tick (m)
+  int frames_integrated = 0;  ///< frames fused since the previous tick, this tick's included
+  double motion_time = 0.0;   ///< simulated time of motion since the previous tick (s)
   /// How the arm moved since the previous tick: "cartesian" (the velocity controller along the
-  /// hemisphere arc), "joint" (the arc could not be tracked: joint-space move to x_d's IK solution),
-  /// "hold" (already at x_d), "" for the first tick.
+  /// hemisphere arc), "joint" (the arc could not be tracked: joint-space move to x_d's IK
+  /// solution), "hold" (already at x_d), "" for the first tick.
   std::string motion_mode;
-  int detections = 0;                 ///< target detections in the tick's frame (any confidence)
-  std::size_t semantic_voxels = 0;    ///< |S_t| of the target class after this tick
-  VoxelBox b_t;                       ///< B_t of the target class after this tick
-  int grasp_candidates = 0;           ///< detector output
-  int valid_grasps = 0;               ///< after the eq. 6 filter and the reachability check
+  int detections = 0;               ///< target detections in the tick's frame (any confidence)
+  std::size_t semantic_voxels = 0;  ///< |S_t| of the target class after this tick
+  VoxelBox b_t;                     ///< B_t of the target class after this tick
+  int grasp_candidates = 0;         ///< detector output
+  int valid_grasps = 0;             ///< after the eq. 6 filter and the reachability check
   /// Detector diagnostics (GraspDetector::diagnostics), nonzero ones.
   std::vector<std::pair<std::string, std::size_t>> grasp_rejections;
-  int unreachable_grasps = 0;         ///< eq. 6-valid grasps dropped because the arm cannot reach them
-  double best_quality = 0.0;          ///< best valid grasp quality (0 if none)
-  int stability_support = 0;          ///< supporting ticks of the stability candidate
-  std::vector<double> gains;          ///< combined gain per candidate when scored here (NaN: excluded)
-  int target = -1;                    ///< x_d after this tick: position in the candidate list (-1: none)
-  int target_index = -1;              ///< ViewCandidate::index of x_d (-1: none, -2: the top view)
+  int unreachable_grasps = 0;  ///< eq. 6-valid grasps dropped because the arm cannot reach them
+  double best_quality = 0.0;   ///< best valid grasp quality (0 if none)
+  int stability_support = 0;   ///< supporting ticks of the stability candidate
+  std::vector<double> gains;   ///< combined gain per candidate when scored here (NaN: excluded)
+  int target = -1;             ///< x_d after this tick: position in the candidate list (-1: none)
+  int target_index = -1;       ///< ViewCandidate::index of x_d (-1: none, -2: the top view)
   Pose T_world_target = Pose::Identity();  ///< x_d's camera pose (when target != -1)
-  bool replanned = false;             ///< x_d was chosen anew at this tick
-  std::string metrics_json;           ///< TrialOptions::metrics: ReconstructionMetrics::to_json() after this tick
-  std::string decision;               ///< "move", "grasp" or "abort", with the reason
+  bool replanned = false;                  ///< x_d was chosen anew at this tick
+  std::string
+      metrics_json;  ///< TrialOptions::metrics: ReconstructionMetrics::to_json() after this tick
+  std::string decision;  ///< "move", "grasp" or "abort", with the reason
   // Wall-clock compute of this tick's stages (ms); not part of the deterministic record.
-  double render_ms = 0.0;             ///< simulated sensor: render + depth noise (not planner compute)
-  double integrate_ms = 0.0;          ///< detect + TSDF + semantic, all frames since the previous tick
-  double detect_ms = 0.0;             ///< of which the 2D detector
-  double tsdf_ms = 0.0;               ///< of which the TSDF update
-  double semantic_ms = 0.0;           ///< of which the semantic grid update
-  double grasp_ms = 0.0;              ///< grasp detection + filter + reachability + stability
-  double policy_ms = 0.0;             ///< information gain over all candidates
+  double render_ms = 0.0;     ///< simulated sensor: render + depth noise (not planner compute)
+  double integrate_ms = 0.0;  ///< detect + TSDF + semantic, all frames since the previous tick
+  double detect_ms = 0.0;     ///< of which the 2D detector
+  double tsdf_ms = 0.0;       ///< of which the TSDF update
+  double semantic_ms = 0.0;   ///< of which the semantic grid update
+  double grasp_ms = 0.0;      ///< grasp detection + filter + reachability + stability
+  double policy_ms = 0.0;     ///< information gain over all candidates
 };
 
 /// One trial's record: everything the experiment runner writes as a JSON line.
@@ -86,15 +87,15 @@ struct TrialResult {
   std::string backend;
   std::string policy;
   TrialOutcome outcome = TrialOutcome::kAbort;
-  std::string outcome_type;           ///< "success", "abort" or the GraspOutcomeType name
+  std::string outcome_type;  ///< "success", "abort" or the GraspOutcomeType name
   std::string message;
-  int views = 0;                      ///< ticks (policy updates), the first one counting as 1
+  int views = 0;  ///< ticks (policy updates), the first one counting as 1
   /// Simulated time from the first tick to the grasp/abort decision (s); for `top` the move to the
   /// top view is included.
   double robot_time = 0.0;
-  double path_length = 0.0;           ///< camera path travelled while exploring (m)
-  double compute_time = 0.0;          ///< planner compute: integration + grasp detection + IG (s, wall)
-  double wall_time = 0.0;             ///< the whole trial, physics and rendering included (s, wall)
+  double path_length = 0.0;   ///< camera path travelled while exploring (m)
+  double compute_time = 0.0;  ///< planner compute: integration + grasp detection + IG (s, wall)
+  double wall_time = 0.0;     ///< the whole trial, physics and rendering included (s, wall)
   double search_time() const { return robot_time + compute_time; }
   bool grasp_executed = false;
   Pose grasp_pose = Pose::Identity();
@@ -106,22 +107,22 @@ struct TrialResult {
   Pose T_world_target_settled = Pose::Identity();
   std::optional<VoxelBox> given_box;  ///< geometric-bbox's ground-truth box (from the settled pose)
   std::vector<TickRecord> view_records;  ///< one per tick
-  std::string stability_rule;         ///< grasp.stability_rule that ran
-  std::string config_yaml;            ///< every parameter in force
+  std::string stability_rule;            ///< grasp.stability_rule that ran
+  std::string config_yaml;               ///< every parameter in force
 };
 
 /// Options of one trial beyond the Config.
 struct TrialOptions {
-  std::uint64_t seed = 0;                 ///< drives the detector, depth noise and random policy
+  std::uint64_t seed = 0;  ///< drives the detector, depth noise and random policy
   /// The camera extrinsic the planner believes (e.g. from `calibrate`); nullopt = the true one. The
   /// simulated camera always uses the robot description's true T_hand_camera.
   std::optional<Pose> believed_T_flange_camera;
-  std::string record_dir;                 ///< non-empty: write per-view images and PLY files there
-  double control_period = 0.01;           ///< s between Cartesian controller updates
-  double settle_time = 0.3;               ///< s of physics before the first frame (arm held)
-  /// Evaluate the map after every view against CGAL ground truth of the settled scene (render meshes;
-  /// docs/EVALUATION.md): coverage, TSDF error, semantic precision/recall, B_t vs the true box. Costs
-  /// one ground-truth computation per trial (~0.1-0.3 s) plus ~1 ms per view.
+  std::string record_dir;        ///< non-empty: write per-view images and PLY files there
+  double control_period = 0.01;  ///< s between Cartesian controller updates
+  double settle_time = 0.3;      ///< s of physics before the first frame (arm held)
+  /// Evaluate the map after every view against CGAL ground truth of the settled scene (render
+  /// meshes; docs/EVALUATION.md): coverage, TSDF error, semantic precision/recall, B_t vs the true
+  /// box. Costs one ground-truth computation per trial (~0.1-0.3 s) plus ~1 ms per view.
   bool metrics = false;
   /// Fault injection for tests (docs/RELIABILITY.md): called once with the trial's engine after the
   /// settle, before the first frame; e.g. PhysicsBackend::inject_nan_velocity. Null = nothing.
@@ -136,16 +137,17 @@ struct TrialOptions {
 /// arm toward the current target view x_d (ViewMotion); at planner.rate_hz one policy update
 /// ("tick", one view) fuses the frame of the camera where it is now and runs ActiveGraspPlanner::
 /// tick (grasp detection, eq. 6, stability, then grasp / abort / re-plan x_d). Frames between
-/// ticks are fused at motion.frame_rate. `initial` ticks once without moving; `top` moves to the top
-/// view first. The planner sees only rendered images, detections, joint states and the believed
+/// ticks are fused at motion.frame_rate. `initial` ticks once without moving; `top` moves to the
+/// top view first. The planner sees only rendered images, detections, joint states and the believed
 /// extrinsic; ground truth is used by the oracle detector, geometric-bbox's given box (from the
 /// settled poses) and the outcome. Physics errors become a record, not an exception; bad inputs
 /// (unknown backend/policy/detector, invalid scene) throw.
-TrialResult run_trial(const sim::Scene& scene, const ObjectCatalog& catalog, const robot::PandaModel& robot,
-                      const Config& config, const TrialOptions& options);
+TrialResult run_trial(const sim::Scene& scene, const ObjectCatalog& catalog,
+                      const robot::PandaModel& robot, const Config& config,
+                      const TrialOptions& options);
 
-/// One JSON object (a single line) with a fixed key order. Everything except the "timing" object is a
-/// deterministic function of scene, config, backend and seed.
+/// One JSON object (a single line) with a fixed key order. Everything except the "timing" object is
+/// a deterministic function of scene, config, backend and seed.
 std::string trial_result_to_json(const TrialResult& result);
 
 }  // namespace nbvgrasp::loop

@@ -57,9 +57,9 @@ class ViewMotion {
   std::string mode_used_;
   std::optional<Pose> target_;
   std::optional<robot::HemisphereArc> arc_;
-  double duration_ = 0.0;  // of the current arc or joint line (s)
-  double speed_ = 0.0;     // along the arc (m/s)
-  double elapsed_ = 0.0;   // since the current arc or joint line started (s)
+  double duration_ = 0.0;                       // of the current arc or joint line (s)
+  double speed_ = 0.0;                          // along the arc (m/s)
+  double elapsed_ = 0.0;                        // since the current arc or joint line started (s)
   robot::Joints q0_ = robot::Joints::Zero();    // joint line start
   robot::Joints goal_ = robot::Joints::Zero();  // joint line end
 };

@@ -48,26 +48,27 @@ struct FrameReport {
 
 /// One policy update.
 struct TickReport {
-  int view = 0;              ///< 1-based tick count (the first view counts as 1)
-  int grasp_candidates = 0;  ///< grasp detector output on the map
+  int view = 0;                     ///< 1-based tick count (the first view counts as 1)
+  int grasp_candidates = 0;         ///< grasp detector output on the map
   std::vector<grasp::Grasp> valid;  ///< eq. 6 (and reachability when given), best first
   int stability_support = 0;
   int stability_window = 0;
-  bool stable = false;       ///< the stability window is met
+  bool stable = false;  ///< the stability window is met
   std::optional<grasp::Grasp> stability_candidate;
   /// Combined gain G per candidate (same order as candidates()) when the policy scored them at
   /// this tick; NaN = excluded (visited before); empty when the tick decided without planning.
   std::vector<double> gains;
-  int chosen = -1;           ///< position in candidates() of x_d; -1 = none
-  std::string decision;      ///< "move", "grasp" or "abort: <why>"
+  int chosen = -1;                    ///< position in candidates() of x_d; -1 = none
+  std::string decision;               ///< "move", "grasp" or "abort: <why>"
   std::optional<grasp::Grasp> grasp;  ///< the grasp to execute when decision == "grasp"
-  double grasp_ms = 0.0;     ///< wall clock, not deterministic
+  double grasp_ms = 0.0;              ///< wall clock, not deterministic
   double policy_ms = 0.0;
 };
 
 /// The grasps the arm can execute out of the eq. 6-valid ones (best first in, best first out),
 /// e.g. IK of pregrasp and grasp from the recorded joints; empty function = every grasp.
-using GraspReachability = std::function<std::vector<grasp::Grasp>(const std::vector<grasp::Grasp>&)>;
+using GraspReachability =
+    std::function<std::vector<grasp::Grasp>(const std::vector<grasp::Grasp>&)>;
 
 /// Incremental map + decision state of one grasping episode: loop::ActiveGraspPlanner (the
 /// simulated trial's own planner, so that a recorded trial replays to its decisions) behind a
@@ -82,9 +83,9 @@ class Pipeline {
   void set_candidates(std::vector<planning::ViewCandidate> candidates);
   /// geometric-bbox only: the ground-truth target box.
   void set_given_box(const VoxelBox& box);
-  /// Validates the whole frame first (intrinsics, depth size, pose, mask sizes), so that a bad frame
-  /// throws InputError without changing the map; then fuses depth into the TSDF and the target
-  /// class's detections into the semantic grid.
+  /// Validates the whole frame first (intrinsics, depth size, pose, mask sizes), so that a bad
+  /// frame throws InputError without changing the map; then fuses depth into the TSDF and the
+  /// target class's detections into the semantic grid.
   FrameReport integrate(const perception::Observation& obs,
                         const std::vector<perception::Detection>& detections);
   /// One policy update on the current map, the camera at `T_world_camera` (where the last frame
@@ -113,7 +114,8 @@ class Pipeline {
 };
 
 /// 64-bit FNV-1a of raw bytes (map fingerprints in reports).
-std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t hash = 14695981039346656037ULL);
+std::uint64_t fnv1a(const void* data, std::size_t size,
+                    std::uint64_t hash = 14695981039346656037ULL);
 
 /// Candidate views for a recording without a list: the ViewSampler on the configured hemisphere,
 /// kept where the Panda model (data/robots/panda.yaml under `data_dir`) reaches them from the

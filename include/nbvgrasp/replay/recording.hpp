@@ -35,16 +35,16 @@ enum class CandidateSource {
 
 /// Everything about a recording that is not per frame.
 struct RecordingMeta {
-  std::string target_class;       ///< the text prompt; "" = must be given on the command line
-  calib::CameraModel camera;      ///< intrinsics (ROS camera_info style); distortion must be zero
-  bool has_camera = false;        ///< false: the reader found no intrinsics (TUM without a file)
-  double depth_scale = 1000.0;    ///< 16-bit depth PNG units per metre (1000 = mm, TUM 5000)
-  std::string config_path;        ///< absolute path of the config YAML, "" = none recorded
+  std::string target_class;     ///< the text prompt; "" = must be given on the command line
+  calib::CameraModel camera;    ///< intrinsics (ROS camera_info style); distortion must be zero
+  bool has_camera = false;      ///< false: the reader found no intrinsics (TUM without a file)
+  double depth_scale = 1000.0;  ///< 16-bit depth PNG units per metre (1000 = mm, TUM 5000)
+  std::string config_path;      ///< absolute path of the config YAML, "" = none recorded
   CandidateSource candidate_source = CandidateSource::kSampleIk;
   std::vector<planning::ViewCandidate> candidates;  ///< kList only
-  std::optional<Pose> T_flange_camera;  ///< hand-eye calibration recorded with the data
-  std::optional<VoxelBox> given_box;    ///< geometric-bbox's ground-truth target box
-  std::uint64_t seed = 0;               ///< the planner seed (random policy)
+  std::optional<Pose> T_flange_camera;              ///< hand-eye calibration recorded with the data
+  std::optional<VoxelBox> given_box;                ///< geometric-bbox's ground-truth target box
+  std::uint64_t seed = 0;                           ///< the planner seed (random policy)
   /// Maps recorded poses into the robot base frame (identity when they already are): a motion
   /// capture world, for example, is not the Panda base.
   Pose T_base_recording = Pose::Identity();
@@ -52,14 +52,14 @@ struct RecordingMeta {
 
 /// One recorded frame; paths are absolute (resolved against the recording folder).
 struct RecordedFrame {
-  std::string id;                   ///< file-name-safe frame id
-  double timestamp = 0.0;           ///< s (TUM), or the frame index
-  std::string depth_path;           ///< .png (uint16, meta.depth_scale units per m) or .npy (float32 m)
-  std::string rgb_path;             ///< optional ("" = none)
-  std::string detections_path;      ///< `files` detector JSON; "" = no detections for this frame
-  Pose pose = Pose::Identity();     ///< as recorded, in the recording's frame
+  std::string id;               ///< file-name-safe frame id
+  double timestamp = 0.0;       ///< s (TUM), or the frame index
+  std::string depth_path;       ///< .png (uint16, meta.depth_scale units per m) or .npy (float32 m)
+  std::string rgb_path;         ///< optional ("" = none)
+  std::string detections_path;  ///< `files` detector JSON; "" = no detections for this frame
+  Pose pose = Pose::Identity();  ///< as recorded, in the recording's frame
   PoseFrame pose_frame = PoseFrame::kCamera;
-  bool tick = true;                 ///< a policy update follows this frame (else fused only)
+  bool tick = true;  ///< a policy update follows this frame (else fused only)
   /// Arm joint positions when the frame was taken (optional; lets a replay check grasp
   /// reachability as the robot would have).
   std::optional<planning::Joints> joints;

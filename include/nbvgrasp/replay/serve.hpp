@@ -17,15 +17,15 @@
 namespace nbvgrasp::replay {
 
 struct ServeOptions {
-  SessionSetup setup;             ///< config, target class, seed, candidates
-  PinholeIntrinsics intrinsics;   ///< of the depth images the client sends
-  double depth_scale = 1000.0;    ///< default units per metre of 16-bit depth PNGs (per message too)
+  SessionSetup setup;            ///< config, target class, seed, candidates
+  PinholeIntrinsics intrinsics;  ///< of the depth images the client sends
+  double depth_scale = 1000.0;   ///< default units per metre of 16-bit depth PNGs (per message too)
   std::optional<Pose> T_flange_camera;  ///< hand-eye calibration, for flange poses
   /// Detection classes the client may send besides the target class; any other class is an error
   /// (a misspelt prompt would otherwise silently label nothing).
   std::vector<std::string> extra_classes;
-  std::string base_dir;           ///< relative paths in messages resolve against it ("" = cwd)
-  std::string out_dir;            ///< non-empty: the pictures are written there at the end
+  std::string base_dir;  ///< relative paths in messages resolve against it ("" = cwd)
+  std::string out_dir;   ///< non-empty: the pictures are written there at the end
 };
 
 class ServeSession {

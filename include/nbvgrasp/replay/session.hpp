@@ -1,8 +1,8 @@
 #pragma once
 
 // One grasping episode on recorded or streamed frames: the Pipeline plus what the outputs need
-// (per-frame JSON lines, the tick poses and strip tiles for the final pictures). `replay` feeds it a
-// Sequence; `serve` feeds it messages.
+// (per-frame JSON lines, the tick poses and strip tiles for the final pictures). `replay` feeds it
+// a Sequence; `serve` feeds it messages.
 
 #include <cstdint>
 #include <functional>
@@ -19,12 +19,12 @@ namespace nbvgrasp::replay {
 
 /// Where a session gets its parameters from (replay: the recording + flags; serve: flags).
 struct SessionSetup {
-  Config config;                 ///< camera.intrinsics is set to the recording's camera
+  Config config;  ///< camera.intrinsics is set to the recording's camera
   std::string target_class;
   std::uint64_t seed = 0;
   std::vector<planning::ViewCandidate> candidates;
   std::optional<VoxelBox> given_box;
-  bool timing = false;           ///< add wall-clock ms to every line (then not deterministic)
+  bool timing = false;  ///< add wall-clock ms to every line (then not deterministic)
   /// The arm's grasp reachability check at recorded joints (frames with `q`); null = every eq.
   /// 6-valid grasp counts (frames without joints too).
   std::function<GraspReachability(const planning::Joints& q)> reachability;
@@ -32,10 +32,10 @@ struct SessionSetup {
 
 /// What one processed frame gave.
 struct StepResult {
-  int frame = 0;                  ///< 0-based count of fused frames
+  int frame = 0;                          ///< 0-based count of fused frames
   Pose T_base_camera = Pose::Identity();  ///< where the frame was taken
   FrameReport map;
-  std::optional<TickReport> tick; ///< at policy ticks
+  std::optional<TickReport> tick;  ///< at policy ticks
   double integrate_ms = 0.0;
 };
 
@@ -78,17 +78,18 @@ class Session {
 /// Session parameters for a sequence: `config` with camera.intrinsics set to the recording's
 /// camera, the target class (`target_class` when non-empty, else the recording's; InputError when
 /// neither names one), the candidates (the recording's list, or sampled per `candidates`, which
-/// overrides the recording's source when set; `data_dir` holds robots/panda.yaml), the given box and
-/// the seed (`seed` overrides the recording's when set).
+/// overrides the recording's source when set; `data_dir` holds robots/panda.yaml), the given box
+/// and the seed (`seed` overrides the recording's when set).
 SessionSetup setup_for(const Sequence& sequence, Config config, const std::string& target_class,
-                       const std::optional<CandidateSource>& candidates, const std::string& data_dir,
+                       const std::optional<CandidateSource>& candidates,
+                       const std::string& data_dir,
                        const std::optional<std::uint64_t>& seed = std::nullopt);
 
 /// Replay options beyond the recording.
 struct ReplayOptions {
-  std::string target_class;                ///< overrides meta.target_class when non-empty
-  std::optional<Pose> T_flange_camera;     ///< overrides the recording's hand-eye calibration
-  std::string out_dir;                     ///< non-empty: replay.jsonl and the pictures there
+  std::string target_class;             ///< overrides meta.target_class when non-empty
+  std::optional<Pose> T_flange_camera;  ///< overrides the recording's hand-eye calibration
+  std::string out_dir;                  ///< non-empty: replay.jsonl and the pictures there
   bool timing = false;
 };
 
@@ -97,7 +98,7 @@ struct ReplaySummary {
   int ticks = 0;
   std::string last_decision;  ///< of the last tick
   std::optional<grasp::Grasp> grasp;
-  double seconds = 0.0;       ///< wall clock of the whole replay
+  double seconds = 0.0;  ///< wall clock of the whole replay
 };
 
 /// Replays every frame of `sequence` through a Session built from `setup`, writing one JSON line

@@ -1,8 +1,9 @@
 #pragma once
 
-// Cross-engine comparison of grasp outcomes (`nbvgrasp compare-backends`, docs/ENGINES.md): the same
-// settled scene, saved once and loaded by every engine, the same grasps planned on it from a fixed set
-// of views, each executed by GraspExecutor on every engine from an identical initial state.
+// Cross-engine comparison of grasp outcomes (`nbvgrasp compare-backends`, docs/ENGINES.md): the
+// same settled scene, saved once and loaded by every engine, the same grasps planned on it from a
+// fixed set of views, each executed by GraspExecutor on every engine from an identical initial
+// state.
 
 #include <array>
 #include <cstdint>
@@ -66,8 +67,8 @@ struct ComparisonSummary {
   int grasps = 0;
   int both_success = 0;
   int both_fail = 0;
-  int first_only = 0;   ///< only backends[0] succeeded
-  int second_only = 0;  ///< only backends[1] succeeded
+  int first_only = 0;               ///< only backends[0] succeeded
+  int second_only = 0;              ///< only backends[1] succeeded
   double observed_agreement = 0.0;  ///< p_o
   double chance_agreement = 0.0;    ///< p_e
   double kappa = 0.0;               ///< NaN when undefined
@@ -76,11 +77,11 @@ struct ComparisonSummary {
   std::array<std::map<std::string, int>, 2> outcome_counts;
   /// confusion[type on backends[0]][type on backends[1]] (only non-zero cells).
   std::map<std::string, std::map<std::string, int>> confusion;
-  std::array<SampleStats, 2> slip;                ///< GraspEvidence::slip of successful grasps (m)
-  std::array<SampleStats, 2> other_displacement;  ///< GraspEvidence::max_other_displacement (m)
-  std::array<SampleStats, 2> target_lift;         ///< GraspEvidence::target_lift (m)
-  std::array<SampleStats, 2> settle_displacement; ///< EngineRun::settle_displacement (m)
-  std::array<SampleStats, 2> wall_time;           ///< s per grasp execution
+  std::array<SampleStats, 2> slip;                 ///< GraspEvidence::slip of successful grasps (m)
+  std::array<SampleStats, 2> other_displacement;   ///< GraspEvidence::max_other_displacement (m)
+  std::array<SampleStats, 2> target_lift;          ///< GraspEvidence::target_lift (m)
+  std::array<SampleStats, 2> settle_displacement;  ///< EngineRun::settle_displacement (m)
+  std::array<SampleStats, 2> wall_time;            ///< s per grasp execution
 };
 
 /// Summarises comparisons whose runs hold exactly two engines, in the same order everywhere; throws
@@ -102,8 +103,8 @@ std::string summary_to_markdown(const ComparisonSummary& summary);
 std::vector<Pose> planning_views(const Config& config, int count = 4);
 
 /// Plans grasps on the scene's target: renders depth from each view (ground-truth scene, the
-/// configured depth noise off), fuses it into a TSDF, runs the configured grasp detector and keeps the
-/// candidates that pass GraspFilter inside the target's ground-truth box, best first, at most
+/// configured depth noise off), fuses it into a TSDF, runs the configured grasp detector and keeps
+/// the candidates that pass GraspFilter inside the target's ground-truth box, best first, at most
 /// `max_grasps`. Throws InputError when the scene has no target.
 std::vector<grasp::Grasp> plan_target_grasps(const Scene& scene, const ObjectCatalog& catalog,
                                              const Config& config, const std::vector<Pose>& views,
@@ -112,7 +113,8 @@ std::vector<grasp::Grasp> plan_target_grasps(const Scene& scene, const ObjectCat
 /// Options of one comparison grasp.
 struct CompareOptions {
   std::vector<std::string> backends{"ode", "simbody"};
-  double settle_time = 0.2;  ///< s each engine lets the loaded scene settle (arm held) before executing
+  double settle_time =
+      0.2;  ///< s each engine lets the loaded scene settle (arm held) before executing
   GraspExecutorOptions executor;
 };
 

@@ -64,9 +64,9 @@ std::string grasp_outcome_to_json(const GraspOutcome& outcome);
 struct GraspExecutorOptions {
   double control_period = 0.01;  ///< s between controller updates (and contact checks)
   double transit_joint_speed =
-      1.0;                     ///< rad/s peak joint speed of the joint-space move to the pregrasp
-  /// m/s, mean speed of the lift (VGN lifts quickly; slip shows during the hold). The lift follows a
-  /// cosine time scaling: peak speed pi/2 v, peak acceleration pi^2 v^2 / (2 lift_height).
+      1.0;  ///< rad/s peak joint speed of the joint-space move to the pregrasp
+  /// m/s, mean speed of the lift (VGN lifts quickly; slip shows during the hold). The lift follows
+  /// a cosine time scaling: peak speed pi/2 v, peak acceleration pi^2 v^2 / (2 lift_height).
   double lift_velocity = 0.1;
   double opening_margin = 0.02;       ///< pre-shape opening = min(max width, grasp width + margin)
   double position_tolerance = 0.001;  ///< m: a Cartesian segment ends when the TCP is this close
@@ -80,23 +80,24 @@ struct GraspExecutorOptions {
   double transit_linear_speed = 0.2;  ///< m/s of the Cartesian transit to above the pregrasp
 };
 
-/// Where GraspExecutor drives the TCP before closing, for one orientation of a grasp: the transit ends at
-/// the pregrasp raised to options.transit_height (when lower), the descent ends at the pregrasp
-/// (config.pregrasp_distance behind the grasp along its approach). Callers that pre-check
+/// Where GraspExecutor drives the TCP before closing, for one orientation of a grasp: the transit
+/// ends at the pregrasp raised to options.transit_height (when lower), the descent ends at the
+/// pregrasp (config.pregrasp_distance behind the grasp along its approach). Callers that pre-check
 /// reachability (the trial) use the same poses as the executor.
 struct GraspApproachPoses {
   Pose transit_end = Pose::Identity();
   Pose pregrasp = Pose::Identity();
 };
-GraspApproachPoses grasp_approach_poses(const Pose& T_world_grasp, const ExecutionConfig& config,
-                                        const GraspExecutorOptions& options = GraspExecutorOptions());
+GraspApproachPoses grasp_approach_poses(
+    const Pose& T_world_grasp, const ExecutionConfig& config,
+    const GraspExecutorOptions& options = GraspExecutorOptions());
 
 /// Executes a grasp on any PhysicsBackend with a robot (engine-agnostic): IK to the pregrasp
 /// (pregrasp_distance behind the grasp along its approach, the 180-degree-flipped grasp tried too),
-/// joint-space move to above the pregrasp (transit_height) while the gripper opens, straight descent
-/// to the pregrasp, straight Cartesian approach, close with
-/// execution.grasp_force, Cartesian lift by lift_height, hold for hold_time. Every outcome is
-/// judged from the engine's state and contacts; nothing is attached or scripted.
+/// joint-space move to above the pregrasp (transit_height) while the gripper opens, straight
+/// descent to the pregrasp, straight Cartesian approach, close with execution.grasp_force,
+/// Cartesian lift by lift_height, hold for hold_time. Every outcome is judged from the engine's
+/// state and contacts; nothing is attached or scripted.
 class GraspExecutor {
  public:
   GraspExecutor(const robot::PandaModel& model, ExecutionConfig config,

@@ -58,9 +58,10 @@ void save_scene(const std::string& path, const Scene& scene);
 
 /// The target's ground-truth box in voxels (geometric-bbox's given box): the bounds of its render
 /// mesh at `T_world_target`, clipped to the grid. Throws InputError when the scene has no target.
-VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog, const GridSpec& grid,
-                                 const Pose& T_world_target);
+VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog,
+                                 const GridSpec& grid, const Pose& T_world_target);
 /// Same at the scene file's pose of the target.
-VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog, const GridSpec& grid);
+VoxelBox ground_truth_target_box(const Scene& scene, const ObjectCatalog& catalog,
+                                 const GridSpec& grid);
 
 }  // namespace nbvgrasp::sim
