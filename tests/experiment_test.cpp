@@ -257,7 +257,7 @@ std::string tiny_spec_text() {
          "/configs/paper.yaml\n"
          "backend: ode\n"
          "overrides:\n"
-         "  planner.max_views: 2\n"
+         "  planner.max_views: 6\n"
          "  planner.num_candidates: 16\n"
          "  execution.hold_time: 0.2\n"
          "policies: [initial, top, random]\n"
@@ -663,11 +663,12 @@ TEST(ExperimentCli, KilledRunResumesWithoutLossOrDuplicates) {
         {"experiment", "--config", spec.string(), "--out", out.string(), "--jobs", "2"}, log);
     const auto start = std::chrono::steady_clock::now();
     if (!wait_for_lines(pid, file, before + 1)) break;  // it finished first
-    // Within half the time the first record took, so that the kill lands while trials are running.
+    // Within a quarter of the time the first record took, so that the kill lands while trials are
+    // running (a trial of the tick loop is short: six ticks are 5 s of simulated motion).
     const double first_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     std::this_thread::sleep_for(
-        std::chrono::milliseconds(static_cast<int>(uniform(rng, 0.0, 0.5 * first_ms))));
+        std::chrono::milliseconds(static_cast<int>(uniform(rng, 0.0, 0.25 * first_ms))));
     ::kill(pid, SIGKILL);
     int status = 0;
     ::waitpid(pid, &status, 0);
