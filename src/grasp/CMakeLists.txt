@@ -12,6 +12,10 @@ endif()
 nbvgrasp_add_module(grasp
   SOURCES
     antipodal_detector.cpp
+    candidate_sampler.cpp
+    learned_candidates.cpp
+    learned_detector.cpp
+    learned_features.cpp
     grasp.cpp
     grasp_detector.cpp
     grasp_filter.cpp

@@ -76,13 +76,14 @@ class Execution {
     ev_.sim_time = b_.time() - t0_;
   }
   // Stops with kCollision when the robot touches the table, or a link/the hand touches anything.
-  void check_collisions() {
+  // `fingers_too`: a finger touching an object is a collision as well (at the pregrasp).
+  void check_collisions(bool fingers_too = false) {
     for (const Contact& c : b_.contacts()) {
       const bool ra = is_robot(c.a), rb = is_robot(c.b);
       if (!ra && !rb) continue;
       const BodyHandle robot = ra ? c.a : c.b, other = ra ? c.b : c.a;
       const BodyKind rk = b_.bodies()[robot].kind;
-      const bool bad = other == b_.table_body() || rk != BodyKind::kFinger;
+      const bool bad = fingers_too || other == b_.table_body() || rk != BodyKind::kFinger;
       if (!bad) continue;
       ev_.collision = name(robot) + " - " + name(other);
       throw Stop{GraspOutcomeType::kCollision, "collision during " + ev_.phase + ": " +
@@ -244,7 +245,8 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
       const auto [A, P] = grasp_approach_poses(G, cfg_, opt_);
       Pose L = G;
       L.translation().z() += cfg_.lift_height;
-      const auto qa = ik(A, q_now);
+      // Grasp data start at the pregrasp: the transit pose need not be reachable.
+      const auto qa = opt_.start_at_pregrasp ? std::optional<ArmJoints>(q_now) : ik(A, q_now);
       if (!qa) {
         why = "no IK solution above the pregrasp pose (transit height)";
         continue;
@@ -282,20 +284,32 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
     T_lift.translation().z() += cfg_.lift_height;
     const double max_width = model_.description().hand.max_width;
 
-    ev_.phase = "transit";
-    b_.command_gripper({std::min(max_width, width + opt_.opening_margin), 0.1, 20.0});
-    // Straight in Cartesian space, so the hand stays high above the clutter (a joint-space move
-    // between a low view pose and the grasp dips the wrist); the joint move only finishes what the
-    // Cartesian controller could not (joint limits on the way).
-    move_linear(T_above, opt_.transit_linear_speed, true);
-    if (translation_distance(tcp(), T_above) > opt_.blocked_tolerance ||
-        rotation_distance(tcp(), T_above) > 0.05)
-      move_joints(*best_above, true);
-    const Pose T_pre = grasp_approach_poses(T_grasp, cfg_, opt_).pregrasp;
-    if (translation_distance(T_above, T_pre) > opt_.position_tolerance) {
-      end_phase();
-      ev_.phase = "descent";
-      move_linear(T_pre, cfg_.approach_velocity * 2.0, true);
+    if (opt_.start_at_pregrasp) {
+      // Grasp-data protocol (VGN): the hand appears at the pregrasp, opened; touching anything
+      // there already is a failure of the grasp, not of a transit that the label does not judge.
+      ev_.phase = "pregrasp";
+      b_.set_joint_positions(*best_pre);
+      b_.command_gripper({std::min(max_width, width + opt_.opening_margin), 0.1, 20.0});
+      for (double t = 0; t < opt_.pregrasp_settle; t += opt_.control_period) {
+        advance();
+        check_collisions(true);
+      }
+    } else {
+      ev_.phase = "transit";
+      b_.command_gripper({std::min(max_width, width + opt_.opening_margin), 0.1, 20.0});
+      // Straight in Cartesian space, so the hand stays high above the clutter (a joint-space move
+      // between a low view pose and the grasp dips the wrist); the joint move only finishes what
+      // the Cartesian controller could not (joint limits on the way).
+      move_linear(T_above, opt_.transit_linear_speed, true);
+      if (translation_distance(tcp(), T_above) > opt_.blocked_tolerance ||
+          rotation_distance(tcp(), T_above) > 0.05)
+        move_joints(*best_above, true);
+      const Pose T_pre = grasp_approach_poses(T_grasp, cfg_, opt_).pregrasp;
+      if (translation_distance(T_above, T_pre) > opt_.position_tolerance) {
+        end_phase();
+        ev_.phase = "descent";
+        move_linear(T_pre, cfg_.approach_velocity * 2.0, true);
+      }
     }
 
     end_phase();

@@ -78,6 +78,12 @@ struct GraspExecutorOptions {
   /// pregrasp sweeps the elbow and wrist through the clutter around the target.
   double transit_height = 0.25;
   double transit_linear_speed = 0.2;  ///< m/s of the Cartesian transit to above the pregrasp
+  /// Grasp-data generation (VGN's protocol): skip the transit and descent; the arm is placed at
+  /// the pregrasp (teleported, gripper opening) and any contact there is a collision. Trials keep
+  /// the default (false): they execute the whole motion.
+  bool start_at_pregrasp = false;
+  double pregrasp_settle =
+      0.1;  ///< s simulated at the pregrasp before the approach (start_at_pregrasp)
 };
 
 /// Where GraspExecutor drives the TCP before closing, for one orientation of a grasp: the transit

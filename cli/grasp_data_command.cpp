@@ -1,0 +1,83 @@
+// `nbvgrasp grasp-data generate`: physics-labelled grasps on our own scenes and maps (VGN's
+// self-supervised protocol), the training data of the learned grasp quality. docs/GRASPING.md.
+
+#include <iostream>
+#include <memory>
+#include <optional>
+
+#include "commands.hpp"
+#include "nbvgrasp/backends/register_backends.hpp"
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/object_catalog.hpp"
+#include "nbvgrasp/experiment/grasp_data.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+
+namespace nbvgrasp::cli {
+namespace {
+
+struct GraspDataCommandOptions {
+  std::string spec;
+  std::string out;
+  std::string backend = "ode";
+  int jobs = 1;
+  std::string shard = "1/1";
+  int limit = -1;
+};
+
+void run_grasp_data(const GraspDataCommandOptions& o, const GlobalOptions& g) {
+  backends::register_builtin_backends();
+  const experiment::GraspDataSpec spec = experiment::load_grasp_data_spec(o.spec, g.data_dir);
+  const ObjectCatalog catalog = ObjectCatalog::load(g.data_dir + "/objects/catalog.json");
+  const robot::PandaModel robot(robot::load_robot_description(g.data_dir + "/robots/panda.yaml"));
+  experiment::GraspDataOptions opts;
+  opts.out_dir = o.out;
+  opts.backend = o.backend;
+  opts.jobs = o.jobs;
+  opts.shard = experiment::parse_shard(o.shard);
+  if (o.limit >= 0) opts.limit = static_cast<std::size_t>(o.limit);
+  if (!g.json)
+    opts.on_progress = [](std::size_t done, std::size_t total, std::size_t labels) {
+      std::cerr << "\rgrasp-data: " << done << "/" << total << " scenes, " << labels << " labels"
+                << std::flush;
+    };
+  const experiment::GraspDataSummary s =
+      experiment::generate_grasp_data(spec, catalog, robot, opts);
+  if (!g.json) std::cerr << "\n";
+  const double per_core = s.label_cpu_s > 0 ? s.labels / s.label_cpu_s : 0.0;
+  if (g.json) {
+    std::cout << "{\"output\": \"" << s.output << "\", \"scenes\": " << s.scenes_done
+              << ", \"skipped\": " << s.scenes_skipped << ", \"labels\": " << s.labels
+              << ", \"positives\": " << s.positives << ", \"wall_s\": " << s.wall_s
+              << ", \"labels_per_execution_second\": " << per_core << "}\n";
+  } else {
+    std::cout << s.output << ": " << s.labels << " labels (" << s.positives << " positive) from "
+              << s.scenes_done << " scenes (" << s.scenes_skipped << " already done) in "
+              << s.wall_s << " s wall; " << (s.wall_s > 0 ? s.labels / s.wall_s : 0.0)
+              << " labels/s overall, " << per_core << " labels per second of execution\n";
+  }
+}
+
+}  // namespace
+
+void register_grasp_data_command(CLI::App& app, const GlobalOptions& global) {
+  CLI::App* top = app.add_subcommand("grasp-data", "Physics-labelled grasp data (learned quality)");
+  top->require_subcommand(1);
+  auto opts = std::make_shared<GraspDataCommandOptions>();
+  CLI::App* cmd = top->add_subcommand(
+      "generate",
+      "Generate scenes, fuse random views, execute detector candidates from the pregrasp in "
+      "physics; one JSON line per grasp (resumable, shardable)");
+  cmd->add_option("--spec", opts->spec, "Grasp-data spec (YAML; benchmarks/grasp_data_*.yaml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", opts->out, "Output directory")->required();
+  cmd->add_option("--backend", opts->backend, "Engine that executes the grasps")
+      ->capture_default_str();
+  cmd->add_option("--jobs", opts->jobs, "Worker processes")->capture_default_str();
+  cmd->add_option("--shard", opts->shard, "k/N: label scenes i with i % N == k - 1")
+      ->capture_default_str();
+  cmd->add_option("--limit", opts->limit, "Label at most this many pending scenes");
+  cmd->callback([opts, &global] { run_grasp_data(*opts, global); });
+}
+
+}  // namespace nbvgrasp::cli

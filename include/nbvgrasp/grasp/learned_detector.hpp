@@ -1,0 +1,79 @@
+#pragma once
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "nbvgrasp/core/config.hpp"
+#include "nbvgrasp/grasp/antipodal_detector.hpp"
+#include "nbvgrasp/grasp/grasp_detector.hpp"
+#include "nbvgrasp/grasp/grasp_features.hpp"
+
+namespace nbvgrasp::grasp {
+
+class GraspQualityModel;
+
+/// Options of the learned detector beyond the candidate sampler's (AntipodalOptions).
+struct LearnedDetectorOptions {
+  AntipodalOptions sampler;  ///< candidate generation and hand geometry; its quality weights unused
+  /// Lattice spacing (voxels) of the hand parts whose unobserved / occupied fractions are features.
+  double feature_spacing_voxels = 2.0;
+  /// The executor's descent: the open hand at the pregrasp is swept straight up to this height
+  /// (m above the table; GraspExecutorOptions::transit_height) and must not enter observed
+  /// occupied space closer than `approach_margin`.
+  double descent_height = 0.25;
+  double approach_margin = 0.01;
+  bool check_descent = true;
+  void validate() const;
+};
+
+/// Why a learned-detector candidate was dropped: only rejections that are certain from the map.
+enum class CertainRejection {
+  kNone,
+  kNoMaterial,  ///< the closing line does not start inside (observed or hidden) material
+  kWidth,       ///< the chord is narrower than min_width or wider than the hand opens
+  kTable,       ///< a hand part would be below the table top
+  kOccupied,    ///< the palm, camera or an open finger lies in observed occupied space
+  kDescent,     ///< the straight descent from the transit height passes observed occupied space
+};
+std::string to_string(CertainRejection rejection);
+
+/// Grasp detector with a learned success probability (registered as `learned`): the analytic
+/// detector's candidate closing lines, only certain rejections, features of each (the soft terms
+/// the analytic detector thresholds, unobserved space around the hand, table distance, geometry),
+/// q = P(success | features) from a GraspQualityModel trained on physics-labelled grasps
+/// (`nbvgrasp grasp-data generate`, `nbvgrasp grasp-model train`), non-maximum suppression in q
+/// order and the descent check on the survivors. docs/GRASPING.md.
+class LearnedDetector : public GraspDetector {
+ public:
+  /// Without a model: candidates() works, detect() throws.
+  explicit LearnedDetector(const LearnedDetectorOptions& options = {});
+  LearnedDetector(const LearnedDetectorOptions& options,
+                  std::shared_ptr<const GraspQualityModel> model);
+  ~LearnedDetector() override;
+
+  /// Every candidate that passes the certain rejections, with features and the analytic verdict,
+  /// in generation order (the grasp-data generator labels these). No descent check.
+  std::vector<GraspCandidate> candidates(const perception::TsdfVolume& tsdf);
+
+  std::vector<Grasp> detect(const perception::TsdfVolume& tsdf) override;
+  std::string name() const override { return "learned"; }
+  std::vector<std::pair<std::string, std::size_t>> diagnostics() const override;
+
+  const LearnedDetectorOptions& options() const { return options_; }
+
+ private:
+  LearnedDetectorOptions options_;
+  std::shared_ptr<const GraspQualityModel> model_;
+  std::vector<std::pair<std::string, std::size_t>> diagnostics_;
+};
+
+/// Features of one grasp pose on a map, as the learned detector computes them (T_world_grasp's
+/// origin on the closing line inside material). `rejection` says why it would be dropped.
+GraspCandidate evaluate_learned_candidate(const perception::TsdfVolume& tsdf,
+                                          const Pose& T_world_grasp,
+                                          const LearnedDetectorOptions& options,
+                                          CertainRejection* rejection);
+
+}  // namespace nbvgrasp::grasp

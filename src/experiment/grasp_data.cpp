@@ -1,0 +1,417 @@
+#include "nbvgrasp/experiment/grasp_data.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
+
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/object_catalog.hpp"
+#include "nbvgrasp/core/rng.hpp"
+#include "nbvgrasp/eval/ground_truth.hpp"
+#include "nbvgrasp/grasp/learned_detector.hpp"
+#include "nbvgrasp/perception/tsdf_volume.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/grasp_executor.hpp"
+#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/sim/results_file.hpp"
+#include "nbvgrasp/sim/rgbd_renderer.hpp"
+#include "nbvgrasp/sim/scene.hpp"
+#include "nbvgrasp/sim/scene_generator.hpp"
+#include "worker_processes.hpp"
+
+namespace nbvgrasp::experiment {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr int kFormatVersion = 1;
+
+json pose_array(const Pose& T) {
+  const Eigen::Vector4d q = quat_xyzw(T);
+  const Eigen::Vector3d p = T.translation();
+  return json::array({p.x(), p.y(), p.z(), q[0], q[1], q[2], q[3]});
+}
+
+std::string scene_name(const GraspDataSpec& spec, int i) {
+  return spec.kinds[static_cast<std::size_t>(i) % spec.kinds.size()] + "-" +
+         std::to_string(spec.first_seed + static_cast<std::uint64_t>(i));
+}
+
+template <class T>
+T read(const YAML::Node& node, const std::string& field, const std::string& source) {
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    throw ConfigError(source + ": field '" + field + "' has the wrong type (value '" +
+                      (node.IsScalar() ? node.Scalar() : std::string("<not a scalar>")) + "')");
+  }
+}
+
+// One scene's labels, as JSON lines (no trailing newline after the last).
+std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalog& catalog,
+                        const robot::PandaModel& robot, const GraspDataOptions& options) {
+  const std::string name = scene_name(spec, index);
+  const std::string kind = spec.kinds[static_cast<std::size_t>(index) % spec.kinds.size()];
+  const std::uint64_t seed = spec.first_seed + static_cast<std::uint64_t>(index);
+  const Config& config = spec.base;
+  // The scene: generated once (ODE settling) and kept, so every engine labels the same one.
+  const std::string scene_path = options.out_dir + "/scenes/" + name + ".json";
+  sim::Scene scene;
+  if (fs::exists(scene_path)) {
+    scene = sim::load_scene(scene_path, catalog);
+  } else {
+    sim::SceneGeneratorOptions go;
+    go.kind = kind;
+    go.min_occlusion = 0.0;  // any object is a grasp target here
+    scene = sim::SceneGenerator(catalog, config, go).generate(seed).scene;
+    scene.name = name;
+    const std::string tmp = scene_path + ".tmp." + std::to_string(::getpid());
+    sim::save_scene(tmp, scene);
+    fs::rename(tmp, scene_path);
+    // Through the file, so that the first engine starts from the same rounded poses as the next.
+    scene = sim::load_scene(scene_path, catalog);
+  }
+  // Random views on the hemisphere, fused as a trial fuses them.
+  Rng rng = make_rng(seed, "grasp-data-views");
+  const int n_views =
+      spec.min_views + static_cast<int>(uniform_index(
+                           rng, static_cast<std::uint64_t>(spec.max_views - spec.min_views + 1)));
+  std::vector<Pose> views;
+  for (int k = 0; k < n_views; ++k) {
+    const double azimuth = uniform(rng, 0.0, 2.0 * M_PI);
+    const double elevation =
+        deg_to_rad(uniform(rng, spec.min_elevation_deg, spec.max_elevation_deg));
+    views.push_back(hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius,
+                                    azimuth, elevation));
+  }
+  const sim::RgbdRenderer renderer(scene, catalog);
+  perception::TsdfVolume tsdf(config);
+  for (const Pose& T : views) {
+    const sim::RgbdFrame frame =
+        renderer.render(T, config.camera.intrinsics, config.camera.near, config.camera.far,
+                        sim::RenderChannels::kDepthInstance);
+    tsdf.integrate(frame.depth, config.camera.intrinsics, T, config.tsdf.max_depth);
+  }
+  grasp::LearnedDetectorOptions lo;
+  lo.sampler.friction_coefficient = config.grasp.friction_coefficient;
+  grasp::LearnedDetector detector(lo);
+  const std::vector<grasp::GraspCandidate> candidates = detector.candidates(tsdf);
+
+  // Half of the grasps among the analytic detector's accepted lines (rare, and the ones a trial
+  // executes today), half among the others; each half a seeded uniform draw.
+  Rng pick = make_rng(seed, "grasp-data-grasps");
+  std::vector<std::size_t> accepted, others;
+  for (std::size_t i = 0; i < candidates.size(); ++i)
+    (candidates[i].analytic_quality > 0.0 ? accepted : others).push_back(i);
+  auto draw = [&pick](std::vector<std::size_t>* pool, std::size_t n) {
+    std::vector<std::size_t> out;
+    for (std::size_t k = 0; k < n && !pool->empty(); ++k) {
+      const std::size_t j = uniform_index(pick, pool->size());
+      out.push_back((*pool)[j]);
+      (*pool)[j] = pool->back();
+      pool->pop_back();
+    }
+    return out;
+  };
+  const std::size_t want = static_cast<std::size_t>(spec.grasps_per_scene);
+  std::vector<std::size_t> chosen = draw(&accepted, want / 2);
+  for (std::size_t i : draw(&others, want - chosen.size())) chosen.push_back(i);
+  if (chosen.size() < want)
+    for (std::size_t i : draw(&accepted, want - chosen.size())) chosen.push_back(i);
+  std::sort(chosen.begin(), chosen.end());
+
+  // The object each grasp is meant for: the one nearest to both planned contacts.
+  std::vector<std::unique_ptr<eval::MeshQuery>> meshes;
+  for (const sim::SceneObject& o : scene.objects)
+    meshes.push_back(std::make_unique<eval::MeshQuery>(catalog.collision_mesh(o.id)));
+  auto intended_object = [&](const grasp::Grasp& g) {
+    int best = -1;
+    double best_d = 1e300;
+    const Eigen::Vector3d c = g.position(), y = g.closing();
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      const Pose inv = scene.objects[k].T_world_object.inverse();
+      const double d = meshes[k]->distance(inv * (c - 0.5 * g.width * y)) +
+                       meshes[k]->distance(inv * (c + 0.5 * g.width * y));
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(k);
+      }
+    }
+    return std::make_pair(best, best_d);
+  };
+
+  sim::GraspExecutorOptions eo;
+  eo.start_at_pregrasp = true;
+  const sim::GraspExecutor executor(robot, config.execution, eo);
+  json views_json = json::array();
+  for (const Pose& T : views) views_json.push_back(pose_array(T));
+  std::string text;
+  for (std::size_t ci : chosen) {
+    const grasp::GraspCandidate& c = candidates[ci];
+    const auto [target, distance] = intended_object(c.grasp);
+    sim::BackendSetup setup;
+    setup.scene = &scene;
+    setup.catalog = &catalog;
+    setup.robot = &robot;
+    setup.physics = config.physics;
+    setup.initial_joints = robot.ready();
+    setup.initial_gripper_width =
+        std::min(robot.description().hand.max_width, c.grasp.width + eo.opening_margin);
+    const auto t0 = std::chrono::steady_clock::now();
+    sim::GraspOutcome outcome;
+    try {
+      auto backend = sim::make_backend(options.backend, setup);
+      outcome = executor.execute(*backend, c.grasp.pose, c.grasp.width, target);
+    } catch (const PhysicsError& e) {
+      outcome.type = sim::GraspOutcomeType::kPhysicsError;
+      outcome.message = e.what();
+    }
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    json features = json::array();
+    for (float v : c.features) features.push_back(static_cast<double>(v));
+    json line = {{"scene", name},
+                 {"scene_seed", seed},
+                 {"kind", kind},
+                 {"engine", options.backend},
+                 {"candidate", ci},
+                 {"views", views_json},
+                 {"grasp", {{"pose", pose_array(c.grasp.pose)}, {"width", c.grasp.width}}},
+                 {"object", scene.objects[static_cast<std::size_t>(target)].id},
+                 {"object_index", target},
+                 {"object_distance", distance},
+                 {"outcome", sim::to_string(outcome.type)},
+                 {"label", outcome.success() ? 1 : 0},
+                 {"message", outcome.message},
+                 {"features", features},
+                 {"analytic_quality", c.analytic_quality},
+                 {"analytic_rejection", grasp::to_string(c.analytic_rejection)},
+                 {"wall_s", wall}};
+    if (!text.empty()) text += '\n';
+    text += line.dump(-1, ' ', false, json::error_handler_t::replace);
+  }
+  return text;
+}
+
+}  // namespace
+
+GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::string& source,
+                                    const std::string& data_dir) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source + ": not valid YAML: " + e.what());
+  }
+  if (!root.IsMap()) throw ConfigError(source + ": expected a mapping of grasp-data fields");
+  static const std::set<std::string> known = {
+      "name",       "kinds",         "first_seed",       "scenes",
+      "views",      "elevation_deg", "grasps_per_scene", "overrides",
+      "description"};
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    if (!known.count(key))
+      throw ConfigError(source + ": unknown field '" + key +
+                        "' (expected name, kinds, first_seed, scenes, views, elevation_deg, "
+                        "grasps_per_scene, overrides)");
+  }
+  GraspDataSpec s;
+  s.source = source;
+  if (root["name"]) s.name = read<std::string>(root["name"], "name", source);
+  if (s.name.empty() || s.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVW"
+                                                 "XYZ0123456789-_.") != std::string::npos)
+    throw ConfigError(source + ": name '" + s.name + "' must be letters, digits, '-', '_', '.'");
+  if (root["kinds"]) {
+    s.kinds.clear();
+    for (const auto& k : root["kinds"]) s.kinds.push_back(read<std::string>(k, "kinds", source));
+  }
+  if (s.kinds.empty()) throw ConfigError(source + ": kinds must list packed and/or pile");
+  for (const std::string& k : s.kinds)
+    if (k != "packed" && k != "pile")
+      throw ConfigError(source + ": kinds: '" + k + "' is not packed or pile");
+  if (root["first_seed"])
+    s.first_seed = read<std::uint64_t>(root["first_seed"], "first_seed", source);
+  if (root["scenes"]) s.scene_count = read<int>(root["scenes"], "scenes", source);
+  if (s.scene_count < 1) throw ConfigError(source + ": scenes must be >= 1");
+  if (const YAML::Node& v = root["views"]) {
+    if (v["min"]) s.min_views = read<int>(v["min"], "views.min", source);
+    if (v["max"]) s.max_views = read<int>(v["max"], "views.max", source);
+  }
+  if (!(s.min_views >= 1 && s.max_views >= s.min_views && s.max_views <= 50))
+    throw ConfigError(source + ": views need 1 <= min <= max <= 50");
+  if (const YAML::Node& e = root["elevation_deg"]) {
+    if (e["min"]) s.min_elevation_deg = read<double>(e["min"], "elevation_deg.min", source);
+    if (e["max"]) s.max_elevation_deg = read<double>(e["max"], "elevation_deg.max", source);
+  }
+  if (!(s.min_elevation_deg >= 0 && s.max_elevation_deg <= 90 &&
+        s.min_elevation_deg <= s.max_elevation_deg))
+    throw ConfigError(source + ": elevation_deg needs 0 <= min <= max <= 90");
+  if (root["grasps_per_scene"])
+    s.grasps_per_scene = read<int>(root["grasps_per_scene"], "grasps_per_scene", source);
+  if (s.grasps_per_scene < 1) throw ConfigError(source + ": grasps_per_scene must be >= 1");
+  s.base = load_config(data_dir + "/configs/paper.yaml");
+  if (const YAML::Node& o = root["overrides"]) {
+    if (!o.IsMap()) throw ConfigError(source + ": overrides must map section.key to a value");
+    for (const auto& kv : o) {
+      const std::string key = kv.first.as<std::string>();
+      const std::string value = read<std::string>(kv.second, "overrides." + key, source);
+      apply_override(&s.base, key + "=" + value);
+      s.overrides.emplace_back(key, value);
+    }
+  }
+  s.base.validate();
+  const std::uint64_t last = s.first_seed + static_cast<std::uint64_t>(s.scene_count) - 1;
+  if (s.first_seed <= 1099 && last >= 1000)
+    throw ConfigError(source + ": seeds " + std::to_string(s.first_seed) + "-" +
+                      std::to_string(last) +
+                      " overlap the evaluation scenes 1000-1099 of the paper's tables; grasp data "
+                      "must come from other seeds");
+  return s;
+}
+
+GraspDataSpec load_grasp_data_spec(const std::string& path, const std::string& data_dir) {
+  std::ifstream in(path);
+  if (!in) throw InputError("grasp-data spec '" + path + "' cannot be read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_grasp_data_spec(ss.str(), path, data_dir);
+}
+
+GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCatalog& catalog,
+                                     const robot::PandaModel& robot,
+                                     const GraspDataOptions& options) {
+  if (options.out_dir.empty()) throw InputError("grasp-data: no output directory given");
+  if (options.jobs < 1) throw InputError("grasp-data: --jobs must be >= 1");
+  fs::create_directories(options.out_dir + "/scenes");
+  GraspDataSummary summary;
+  // The manifest: the features must match those already written.
+  const std::string manifest_path = options.out_dir + "/dataset.json";
+  json manifest = {{"format", "nbvgrasp-grasp-data"},
+                   {"version", kFormatVersion},
+                   {"feature_names", grasp::grasp_feature_names()}};
+  if (fs::exists(manifest_path)) {
+    std::ifstream in(manifest_path);
+    json old;
+    try {
+      in >> old;
+    } catch (const json::exception& e) {
+      throw InputError(manifest_path + ": not valid JSON (" + e.what() + ")");
+    }
+    if (old.value("feature_names", json()) != manifest["feature_names"])
+      throw InputError(manifest_path +
+                       ": its feature_names differ from this build's; write to a new directory");
+  } else {
+    std::ofstream out(manifest_path);
+    out << manifest.dump(2) << "\n";
+  }
+  std::string file = options.out_dir + "/" + spec.name + "-" + options.backend;
+  if (options.shard.count > 1)
+    file += ".shard-" + std::to_string(options.shard.index) + "-of-" +
+            std::to_string(options.shard.count);
+  file += ".jsonl";
+  summary.output = file;
+  // Resume: scenes with lines in the file are done; a torn tail is cut off.
+  std::set<std::string> done;
+  {
+    const sim::ResultsFile existing = sim::read_results_file(file);
+    for (const std::string& line : existing.lines) done.insert(json::parse(line).at("scene"));
+    if (existing.torn_tail) fs::resize_file(file, existing.valid_bytes);
+  }
+  std::vector<int> pending;
+  for (int i = 0; i < spec.scene_count; ++i) {
+    if (!options.shard.contains(static_cast<std::size_t>(i))) continue;
+    if (done.count(scene_name(spec, i))) {
+      ++summary.scenes_skipped;
+      continue;
+    }
+    pending.push_back(i);
+  }
+  if (options.limit && pending.size() > *options.limit) pending.resize(*options.limit);
+  std::ofstream out(file, std::ios::app | std::ios::binary);
+  if (!out) throw InputError("grasp-data: cannot append to '" + file + "'");
+  const auto t0 = std::chrono::steady_clock::now();
+  // Results arrive out of order with several workers; they are written in scene order so the file
+  // does not depend on --jobs.
+  std::map<std::size_t, std::string> arrived;
+  std::size_t next_write = 0, next_task = 0;
+  auto write_ready = [&]() {
+    while (arrived.count(next_write)) {
+      const std::string& text = arrived[next_write];
+      if (!text.empty()) {
+        out << text << "\n";
+        out.flush();
+        std::istringstream lines(text);
+        std::string l;
+        while (std::getline(lines, l)) {
+          const json j = json::parse(l);
+          ++summary.labels;
+          summary.positives += j.at("label").get<int>();
+          summary.label_cpu_s += j.at("wall_s").get<double>();
+        }
+      }
+      arrived.erase(next_write);
+      ++next_write;
+      ++summary.scenes_done;
+      if (options.on_progress)
+        options.on_progress(summary.scenes_done, pending.size(), summary.labels);
+    }
+  };
+  auto run = [&](std::size_t task) {
+    return label_scene(spec, pending[task], catalog, robot, options);
+  };
+  if (options.jobs == 1) {
+    for (std::size_t t = 0; t < pending.size(); ++t) {
+      arrived[t] = run(t);
+      write_ready();
+    }
+  } else {
+    std::map<std::size_t, std::string> failures;
+    run_in_worker_processes(
+        options.jobs,
+        [&](std::size_t t) {
+          try {
+            return "ok\n" + run(t);
+          } catch (const std::exception& e) {
+            return std::string("error\n") + e.what();
+          }
+        },
+        [&]() -> std::optional<std::size_t> {
+          if (next_task >= pending.size()) return std::nullopt;
+          return next_task++;
+        },
+        [&](std::size_t t, const std::string& result) {
+          if (result.rfind("ok\n", 0) == 0) {
+            arrived[t] = result.substr(3);
+          } else {
+            failures[t] = result.substr(result.find('\n') + 1);
+            arrived[t] = "";
+          }
+          write_ready();
+        },
+        [&](std::size_t t, const std::string& why) {
+          failures[t] = why;
+          arrived[t] = "";
+          write_ready();
+        });
+    if (!failures.empty())
+      throw InputError("grasp-data: scene " + scene_name(spec, pending[failures.begin()->first]) +
+                       " failed: " + failures.begin()->second + " (" +
+                       std::to_string(failures.size()) + " scenes failed; rerun to retry them)");
+  }
+  summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return summary;
+}
+
+}  // namespace nbvgrasp::experiment

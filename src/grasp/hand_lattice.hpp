@@ -1,0 +1,51 @@
+#pragma once
+
+// Internal to the grasp module: sample lattices over grasp-frame boxes (hand parts).
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "nbvgrasp/core/aabb.hpp"
+
+namespace nbvgrasp::grasp::detail {
+
+// Lattice of points covering a grasp-frame box with spacing <= `spacing` per axis, corners
+// included. Ordered from the box's highest z (nearest the TCP for hand parts behind it) to its
+// lowest, so that collisions near the grasp are found first. visit(point) returns false to stop
+// early.
+template <class Visit>
+void for_each_lattice_point(const Aabb& box, double spacing, Visit&& visit) {
+  if (box.empty()) return;
+  int n[3];
+  const Eigen::Vector3d ext = box.extents();
+  for (int a = 0; a < 3; ++a)
+    n[a] = std::max(2, static_cast<int>(std::ceil(ext[a] / spacing - 1e-9)) + 1);
+  const Eigen::Vector3d d(ext.x() / (n[0] - 1), ext.y() / (n[1] - 1), ext.z() / (n[2] - 1));
+  for (int k = n[2] - 1; k >= 0; --k)
+    for (int i = 0; i < n[0]; ++i)
+      for (int j = 0; j < n[1]; ++j)
+        if (!visit(Eigen::Vector3d(box.min.x() + d.x() * i, box.min.y() + d.y() * j,
+                                   box.min.z() + d.z() * k)))
+          return;
+}
+
+inline std::vector<Eigen::Vector3d> box_lattice(const Aabb& box, double spacing) {
+  std::vector<Eigen::Vector3d> pts;
+  for_each_lattice_point(box, spacing, [&](const Eigen::Vector3d& p) {
+    pts.push_back(p);
+    return true;
+  });
+  return pts;
+}
+
+// Lowest world z of a grasp-frame box under rotation R (translation excluded).
+inline double box_min_z(const Aabb& box, const Eigen::Matrix3d& R) {
+  double z = 0.0;
+  for (int a = 0; a < 3; ++a) z += std::min(R(2, a) * box.min[a], R(2, a) * box.max[a]);
+  return z;
+}
+
+}  // namespace nbvgrasp::grasp::detail

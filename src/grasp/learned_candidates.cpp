@@ -1,0 +1,65 @@
+#include <utility>
+
+#include "candidate_sampler.hpp"
+#include "learned_features.hpp"
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/grasp/learned_detector.hpp"
+
+namespace nbvgrasp::grasp {
+
+LearnedDetector::LearnedDetector(const LearnedDetectorOptions& options) : options_(options) {
+  options_.validate();
+}
+
+LearnedDetector::LearnedDetector(const LearnedDetectorOptions& options,
+                                 std::shared_ptr<const GraspQualityModel> model)
+    : options_(options), model_(std::move(model)) {
+  options_.validate();
+}
+
+LearnedDetector::~LearnedDetector() = default;
+
+std::vector<std::pair<std::string, std::size_t>> LearnedDetector::diagnostics() const {
+  return diagnostics_;
+}
+
+std::vector<GraspCandidate> LearnedDetector::candidates(const perception::TsdfVolume& tsdf) {
+  const detail::FeatureEvaluator ev(options_, tsdf);
+  const AntipodalOptions& s = options_.sampler;
+  const auto points = detail::surface_points(ev.analytic().field(), s.surface_block,
+                                             s.table_height + s.min_surface_height);
+  std::size_t counts[6] = {};
+  std::vector<GraspCandidate> out;
+  for (detail::Candidate cand : detail::generate_candidates(s, points, tsdf.grid().voxel_size())) {
+    cand.closing = detail::canonical_closing(cand.closing);
+    GraspCandidate c;
+    const CertainRejection r = ev.evaluate(cand, &c);
+    ++counts[static_cast<int>(r)];
+    if (r == CertainRejection::kNone) out.push_back(c);
+  }
+  diagnostics_.clear();
+  for (int r = 1; r < 6; ++r)
+    if (counts[r] > 0)
+      diagnostics_.emplace_back(to_string(static_cast<CertainRejection>(r)), counts[r]);
+  return out;
+}
+
+GraspCandidate evaluate_learned_candidate(const perception::TsdfVolume& tsdf,
+                                          const Pose& T_world_grasp,
+                                          const LearnedDetectorOptions& options,
+                                          CertainRejection* rejection) {
+  if (!is_valid_pose(T_world_grasp, 1e-6))
+    throw InputError("learned detector: T_world_grasp is not a rigid transform");
+  options.validate();
+  const detail::FeatureEvaluator ev(options, tsdf);
+  GraspCandidate c;
+  const detail::Candidate cand{T_world_grasp.translation(), T_world_grasp.linear().col(2),
+                               T_world_grasp.linear().col(1)};
+  CertainRejection r = ev.evaluate(cand, &c);
+  if (r == CertainRejection::kNone && options.check_descent && !ev.descent_clear(c.grasp))
+    r = CertainRejection::kDescent;
+  if (rejection) *rejection = r;
+  return c;
+}
+
+}  // namespace nbvgrasp::grasp

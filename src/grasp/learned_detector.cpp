@@ -1,0 +1,46 @@
+#include <algorithm>
+
+#include "candidate_sampler.hpp"
+#include "grasp_nms.hpp"
+#include "learned_features.hpp"
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/grasp/grasp_quality_model.hpp"
+#include "nbvgrasp/grasp/learned_detector.hpp"
+
+namespace nbvgrasp::grasp {
+
+std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
+  if (!model_)
+    throw InputError(
+        "learned detector: no quality model loaded (grasp.quality_model; train one "
+        "with `nbvgrasp grasp-model train`)");
+  std::vector<GraspCandidate> cands = candidates(tsdf);
+  if (model_->feature_names() != grasp_feature_names())
+    throw InputError("learned detector: the model '" + model_->path() +
+                     "' was trained on other features than this build computes; retrain it");
+  std::vector<float> rows;
+  rows.reserve(cands.size() * kGraspFeatureCount);
+  for (const GraspCandidate& c : cands)
+    rows.insert(rows.end(), c.features.begin(), c.features.end());
+  const std::vector<double> q = model_->predict_batch(rows.data(), cands.size());
+  std::vector<Grasp> scored;
+  scored.reserve(cands.size());
+  for (std::size_t i = 0; i < cands.size(); ++i) {
+    scored.push_back(cands[i].grasp);
+    scored.back().quality = std::clamp(q[i], 0.0, 1.0);
+  }
+  sort_by_quality(&scored);
+  const detail::FeatureEvaluator ev(options_, tsdf);
+  std::size_t descent = 0;
+  const double h = tsdf.grid().voxel_size();
+  std::vector<Grasp> out = detail::suppress_non_maxima(
+      scored, options_.sampler.nms_radius_voxels * h, [&](const Grasp& g) {
+        if (!options_.check_descent || ev.descent_clear(g)) return true;
+        ++descent;
+        return false;
+      });
+  if (descent > 0) diagnostics_.emplace_back(to_string(CertainRejection::kDescent), descent);
+  return out;
+}
+
+}  // namespace nbvgrasp::grasp
