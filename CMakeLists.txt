@@ -48,6 +48,21 @@ find_package(CGAL REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 find_package(Simbody REQUIRED)
 find_package(TBB REQUIRED)
+# The learned grasp quality (grasp::GraspQualityModel; Debian: libxgboost-dev), C API only, headers only
+# inside src/grasp/grasp_quality_model.cpp. Not find_package(xgboost): Debian's xgboost-config.cmake also
+# imports the `xgboost` executable and stops with a fatal error unless the separate `xgboost` package is
+# installed.
+find_path(NBVGRASP_XGBOOST_INCLUDE_DIR xgboost/c_api.h REQUIRED)
+find_library(NBVGRASP_XGBOOST_LIBRARY xgboost REQUIRED)
+file(STRINGS "${NBVGRASP_XGBOOST_INCLUDE_DIR}/xgboost/version_config.h" _xgb_ver REGEX "define XGBOOST_VER_(MAJOR|MINOR) ")
+string(REGEX REPLACE ".*MAJOR ([0-9]+).*MINOR ([0-9]+).*" "\\1.\\2" NBVGRASP_XGBOOST_VERSION "${_xgb_ver}")
+if(NBVGRASP_XGBOOST_VERSION VERSION_LESS 1.7)
+  message(FATAL_ERROR "XGBoost ${NBVGRASP_XGBOOST_VERSION} found, 1.7 or newer needed (libxgboost-dev)")
+endif()
+add_library(nbvgrasp_xgboost INTERFACE IMPORTED)
+set_target_properties(nbvgrasp_xgboost PROPERTIES INTERFACE_LINK_LIBRARIES "${NBVGRASP_XGBOOST_LIBRARY}"
+                                                  INTERFACE_INCLUDE_DIRECTORIES "${NBVGRASP_XGBOOST_INCLUDE_DIR}")
+message(STATUS "nbvgrasp: XGBoost ${NBVGRASP_XGBOOST_VERSION}: ${NBVGRASP_XGBOOST_LIBRARY}")
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 

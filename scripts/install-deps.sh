@@ -13,6 +13,7 @@ PACKAGES=(
   libode-dev
   libsimbody-dev
   libtbb-dev
+  libxgboost-dev  # the learned grasp quality (grasp::GraspQualityModel)
   libgtest-dev libgmock-dev libbenchmark-dev
   libtorch-dev  # optional: the vgn grasp detector (CMake NBVGRASP_WITH_TORCH=AUTO finds it)
 )

@@ -1,4 +1,5 @@
-# Grasp detection (paper section 2.3): detectors on the TSDF, the semantic grasp filter, the stability window.
+# Grasp detection (paper section 2.3): detectors on the TSDF, the semantic grasp filter, the stability window;
+# the learned grasp quality (XGBoost, whose headers stay inside grasp_quality_model.cpp).
 # VGN's network is its own library so that LibTorch's headers and flags reach one source file only.
 add_library(nbvgrasp_grasp_vgn_network STATIC vgn_network.cpp)
 target_include_directories(nbvgrasp_grasp_vgn_network PUBLIC ${PROJECT_SOURCE_DIR}/include)
@@ -14,7 +15,10 @@ nbvgrasp_add_module(grasp
     antipodal_detector.cpp
     grasp.cpp
     grasp_detector.cpp
+    grasp_dataset.cpp
     grasp_filter.cpp
+    grasp_quality_metrics.cpp
+    grasp_quality_model.cpp
     vgn_detector.cpp
   DEPS nbvgrasp_perception
-  PRIVATE_DEPS nbvgrasp_grasp_vgn_network)
+  PRIVATE_DEPS nbvgrasp_grasp_vgn_network nbvgrasp_xgboost nlohmann_json::nlohmann_json)

@@ -1,0 +1,295 @@
+#include "nbvgrasp/grasp/grasp_quality_model.hpp"
+
+#include <xgboost/c_api.h>
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "nbvgrasp/core/errors.hpp"
+
+namespace nbvgrasp::grasp {
+namespace {
+
+using Json = nlohmann::json;
+
+constexpr const char* kFormatAttr = "nbvgrasp_format";
+constexpr const char* kVersionAttr = "nbvgrasp_version";
+constexpr const char* kFeaturesAttr = "nbvgrasp_feature_names";
+
+// XGBoost's last error as one line: the first line without its "[hh:mm:ss] file:line: " prefix.
+std::string xgb_error() {
+  const char* raw = XGBGetLastError();
+  std::string s = raw ? raw : "";
+  s = s.substr(0, s.find('\n'));
+  if (!s.empty() && s[0] == '[') {
+    const std::size_t close = s.find("] ");
+    if (close != std::string::npos) s = s.substr(close + 2);
+    const std::size_t colon = s.find(": ");
+    if (colon != std::string::npos && s.find(".cc:") < colon) s = s.substr(colon + 2);
+  }
+  for (char& c : s)
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+  return s.empty() ? "unknown XGBoost error" : s;
+}
+
+void check(int rc, const std::string& context) {
+  if (rc != 0) throw InputError(context + ": " + xgb_error());
+}
+
+BoosterHandle as_booster(void* p) { return static_cast<BoosterHandle>(p); }
+
+// Prediction and training both run on one thread and print nothing.
+void set_quiet_single_thread(BoosterHandle b, const std::string& context) {
+  check(XGBoosterSetParam(b, "nthread", "1"), context);
+  check(XGBoosterSetParam(b, "verbosity", "0"), context);
+}
+
+std::string save_to_json(BoosterHandle b, const std::string& context) {
+  bst_ulong len = 0;
+  const char* buf = nullptr;
+  check(XGBoosterSaveModelToBuffer(b, R"({"format": "json"})", &len, &buf), context);
+  return std::string(buf, len);
+}
+
+BoosterHandle booster_from_json(const std::string& bytes, const std::string& context) {
+  BoosterHandle b = nullptr;
+  check(XGBoosterCreate(nullptr, 0, &b), context);
+  if (XGBoosterLoadModelFromBuffer(b, bytes.data(), bytes.size()) != 0) {
+    const std::string err = xgb_error();
+    XGBoosterFree(b);
+    throw InputError(context + ": not an XGBoost JSON model (" + err + ")");
+  }
+  try {
+    set_quiet_single_thread(b, context);
+  } catch (...) {
+    XGBoosterFree(b);
+    throw;
+  }
+  return b;
+}
+
+// The nbvgrasp attributes of a parsed model file (learner.attributes); the feature names.
+std::vector<std::string> read_attributes(const Json& model, const std::string& path) {
+  const std::string expected = std::string("a model written by `nbvgrasp grasp-model train` (") +
+                               kFormatAttr + " = \"" + kGraspQualityModelFormat + "\")";
+  const Json* attrs = nullptr;
+  if (model.is_object() && model.contains("learner") && model["learner"].is_object() &&
+      model["learner"].contains("attributes"))
+    attrs = &model["learner"]["attributes"];
+  if (!attrs || !attrs->is_object() || !attrs->contains(kFormatAttr))
+    throw InputError(path + ": XGBoost model without the nbvgrasp attributes, expected " +
+                     expected);
+  const Json& format = (*attrs)[kFormatAttr];
+  if (format != kGraspQualityModelFormat)
+    throw InputError(path + ": attribute " + kFormatAttr + " is " + format.dump() +
+                     ", expected \"" + kGraspQualityModelFormat + "\"");
+  const std::string version = attrs->value(kVersionAttr, "");
+  if (version != std::to_string(kGraspQualityModelVersion))
+    throw InputError(path + ": attribute " + kVersionAttr + " is \"" + version + "\", expected \"" +
+                     std::to_string(kGraspQualityModelVersion) + "\" (the version this build reads)");
+  std::vector<std::string> names;
+  try {
+    const Json list = Json::parse(attrs->value(kFeaturesAttr, ""));
+    for (const Json& n : list) names.push_back(n.get<std::string>());
+  } catch (const Json::exception&) {
+    names.clear();
+  }
+  if (names.empty())
+    throw InputError(path + ": attribute " + kFeaturesAttr +
+                     " missing or not a JSON array of feature names");
+  return names;
+}
+
+// __array_interface__ of a float32 row-major matrix, as XGBoost's in-place prediction reads it.
+std::string array_interface(const float* data, std::size_t rows, std::size_t cols) {
+  std::ostringstream s;
+  s << R"({"data": [)" << reinterpret_cast<std::uintptr_t>(data) << R"(, true], "shape": [)"
+    << rows << ", " << cols << R"(], "typestr": "<f4", "version": 3})";
+  return s.str();
+}
+
+constexpr const char* kPredictConfig =
+    R"({"type": 0, "training": false, "iteration_begin": 0, "iteration_end": 0, )"
+    R"("strict_shape": false, "missing": NaN, "cache_id": 0})";
+
+}  // namespace
+
+GraspQualityModel::GraspQualityModel(void* booster, std::vector<std::string> feature_names,
+                                     std::string path)
+    : booster_(booster), feature_names_(std::move(feature_names)), path_(std::move(path)) {}
+
+GraspQualityModel GraspQualityModel::load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in || std::filesystem::is_directory(path))
+    throw InputError(path + ": cannot open the grasp quality model (expected a model .json file "
+                            "written by `nbvgrasp grasp-model train`)");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  Json model;
+  try {
+    model = Json::parse(bytes);
+  } catch (const Json::exception&) {
+    throw InputError(path + ": not valid JSON (corrupt or truncated grasp quality model; expected "
+                            "XGBoost's JSON model written by `nbvgrasp grasp-model train`)");
+  }
+  std::vector<std::string> names = read_attributes(model, path);
+  BoosterHandle b = booster_from_json(bytes, path);
+  bst_ulong num_features = 0;
+  if (XGBoosterGetNumFeature(b, &num_features) != 0 || num_features > names.size()) {
+    XGBoosterFree(b);
+    throw InputError(path + ": the trees use " + std::to_string(num_features) + " features but " +
+                     kFeaturesAttr + " names " + std::to_string(names.size()));
+  }
+  return GraspQualityModel(b, std::move(names), path);
+}
+
+GraspQualityModel::GraspQualityModel(const GraspQualityModel& other)
+    : feature_names_(other.feature_names_), path_(other.path_) {
+  if (other.booster_)
+    booster_ = booster_from_json(save_to_json(as_booster(other.booster_), path_), path_);
+}
+
+GraspQualityModel& GraspQualityModel::operator=(const GraspQualityModel& other) {
+  if (this != &other) {
+    GraspQualityModel copy(other);
+    *this = std::move(copy);
+  }
+  return *this;
+}
+
+GraspQualityModel::GraspQualityModel(GraspQualityModel&& other) noexcept
+    : booster_(std::exchange(other.booster_, nullptr)),
+      feature_names_(std::move(other.feature_names_)),
+      path_(std::move(other.path_)) {}
+
+GraspQualityModel& GraspQualityModel::operator=(GraspQualityModel&& other) noexcept {
+  if (this != &other) {
+    if (booster_) XGBoosterFree(as_booster(booster_));
+    booster_ = std::exchange(other.booster_, nullptr);
+    feature_names_ = std::move(other.feature_names_);
+    path_ = std::move(other.path_);
+  }
+  return *this;
+}
+
+GraspQualityModel::~GraspQualityModel() {
+  if (booster_) XGBoosterFree(as_booster(booster_));
+}
+
+double GraspQualityModel::predict(const std::vector<float>& features) const {
+  if (features.size() != feature_names_.size())
+    throw InputError(path_ + ": predict() got " + std::to_string(features.size()) +
+                     " features, the model expects " + std::to_string(feature_names_.size()));
+  return predict_batch(features.data(), 1)[0];
+}
+
+std::vector<double> GraspQualityModel::predict_batch(const std::vector<float>& row_major,
+                                                     std::size_t rows) const {
+  if (row_major.size() != rows * feature_names_.size())
+    throw InputError(path_ + ": predict_batch() got " + std::to_string(row_major.size()) +
+                     " values for " + std::to_string(rows) + " rows, expected rows x " +
+                     std::to_string(feature_names_.size()) + " features");
+  return predict_batch(row_major.data(), rows);
+}
+
+std::vector<double> GraspQualityModel::predict_batch(const float* row_major,
+                                                     std::size_t rows) const {
+  if (!booster_) throw InputError("GraspQualityModel: used after being moved from");
+  if (rows == 0) return {};
+  const std::string values = array_interface(row_major, rows, feature_names_.size());
+  const bst_ulong* shape = nullptr;
+  bst_ulong dim = 0;
+  const float* out = nullptr;
+  check(XGBoosterPredictFromDense(as_booster(booster_), values.c_str(), kPredictConfig, nullptr,
+                                  &shape, &dim, &out),
+        path_ + ": prediction");
+  // `out` belongs to the booster until its next call: copy now.
+  return std::vector<double>(out, out + rows);
+}
+
+GraspQualityModel train_grasp_quality_model(const GraspDataset& all, const TrainOptions& options,
+                                            const std::string& out_path) {
+  if (options.rounds < 1) throw InputError("train: rounds is " + std::to_string(options.rounds) +
+                                           ", expected at least 1");
+  if (options.max_depth < 1 || options.max_depth > 16)
+    throw InputError("train: max_depth is " + std::to_string(options.max_depth) +
+                     ", expected 1 to 16");
+  if (!(options.eta > 0.0 && options.eta <= 1.0))
+    throw InputError("train: eta must be in (0, 1]");
+  if (!(options.subsample > 0.0 && options.subsample <= 1.0) ||
+      !(options.colsample_bytree > 0.0 && options.colsample_bytree <= 1.0))
+    throw InputError("train: subsample and colsample_bytree must be in (0, 1]");
+  const GraspDataset data = filter_by_engine(all, options.engine);
+  const std::size_t rows = data.rows(), cols = data.num_features();
+  if (rows == 0)
+    throw InputError("train: no rows" +
+                     (options.engine.empty() ? std::string()
+                                             : " labelled by engine '" + options.engine + "'"));
+  if (cols == 0 || data.features.size() != rows * cols)
+    throw InputError("train: the dataset's features are not rows x feature_names");
+  const std::size_t positives = data.positives();
+  if (positives == 0 || positives == rows)
+    throw InputError("train: all " + std::to_string(rows) + " rows have label " +
+                     std::to_string(positives ? 1 : 0) + ", expected both successes and failures");
+
+  const std::string context = "train";
+  DMatrixHandle dtrain = nullptr;
+  check(XGDMatrixCreateFromMat_omp(data.features.data(), rows, cols,
+                                   std::numeric_limits<float>::quiet_NaN(), &dtrain, 1),
+        context);
+  BoosterHandle b = nullptr;
+  try {
+    const std::vector<float> labels(data.labels.begin(), data.labels.end());
+    check(XGDMatrixSetFloatInfo(dtrain, "label", labels.data(), rows), context);
+    check(XGBoosterCreate(&dtrain, 1, &b), context);
+    auto num = [](double v) {
+      std::ostringstream s;
+      s.precision(17);
+      s << v;
+      return s.str();
+    };
+    const std::pair<const char*, std::string> params[] = {
+        {"objective", "binary:logistic"},
+        {"tree_method", "hist"},
+        {"eval_metric", "logloss"},
+        {"nthread", "1"},
+        {"verbosity", "0"},
+        {"seed", std::to_string(options.seed)},
+        {"max_depth", std::to_string(options.max_depth)},
+        {"eta", num(options.eta)},
+        {"subsample", num(options.subsample)},
+        {"colsample_bytree", num(options.colsample_bytree)},
+        {"min_child_weight", num(options.min_child_weight)},
+    };
+    for (const auto& [key, value] : params)
+      check(XGBoosterSetParam(b, key, value.c_str()), context + std::string(": parameter ") + key);
+    for (int i = 0; i < options.rounds; ++i)
+      check(XGBoosterUpdateOneIter(b, i, dtrain), context + ": round " + std::to_string(i));
+    check(XGBoosterSetAttr(b, kFormatAttr, kGraspQualityModelFormat), context);
+    check(XGBoosterSetAttr(b, kVersionAttr, std::to_string(kGraspQualityModelVersion).c_str()),
+          context);
+    check(XGBoosterSetAttr(b, kFeaturesAttr, Json(data.feature_names).dump().c_str()), context);
+    const std::string bytes = save_to_json(b, context);
+    std::ofstream out(out_path, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) throw InputError(out_path + ": cannot write the grasp quality model");
+  } catch (...) {
+    if (b) XGBoosterFree(b);
+    XGDMatrixFree(dtrain);
+    throw;
+  }
+  XGDMatrixFree(dtrain);
+  return GraspQualityModel(b, data.feature_names, out_path);
+}
+
+}  // namespace nbvgrasp::grasp
