@@ -11,6 +11,7 @@ add_executable(nbvgrasp
   replay_command.cpp
   serve_command.cpp
   graspability_command.cpp
+  grasp_model_command.cpp
   trial_command.cpp
   objects_command.cpp)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_core nbvgrasp_eval CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -24,5 +24,6 @@ void register_compare_backends_command(CLI::App& app, const GlobalOptions& globa
 void register_replay_command(CLI::App& app, const GlobalOptions& global);
 void register_serve_command(CLI::App& app, const GlobalOptions& global);
 void register_graspability_command(CLI::App& app, const GlobalOptions& global);
+void register_grasp_model_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace nbvgrasp::cli

@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   nbvgrasp::cli::register_replay_command(app, global);
   nbvgrasp::cli::register_serve_command(app, global);
   nbvgrasp::cli::register_graspability_command(app, global);
+  nbvgrasp::cli::register_grasp_model_command(app, global);
 
   try {
     app.parse(argc, argv);

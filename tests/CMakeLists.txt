@@ -58,3 +58,5 @@ nbvgrasp_add_test(replay_test SOURCES replay_test.cpp LIBS nbvgrasp_replay nbvgr
 add_dependencies(replay_test nbvgrasp)
 nbvgrasp_add_test(serve_test SOURCES serve_test.cpp LIBS nbvgrasp_replay nbvgrasp_sim nlohmann_json::nlohmann_json Threads::Threads)
 add_dependencies(serve_test nbvgrasp)
+nbvgrasp_add_test(grasp_quality_model_test SOURCES grasp_quality_model_test.cpp LIBS nbvgrasp_grasp nlohmann_json::nlohmann_json)
+add_dependencies(grasp_quality_model_test nbvgrasp)

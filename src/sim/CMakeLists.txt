@@ -5,6 +5,7 @@ nbvgrasp_add_module(sim
     backend_comparison.cpp
     depth_noise.cpp
     grasp_executor.cpp
+    grasp_model_report.cpp
     image_io.cpp
     oracle_grasps.cpp
     physics_backend.cpp
