@@ -12,6 +12,7 @@ add_executable(nbvgrasp
   serve_command.cpp
   graspability_command.cpp
   grasp_data_command.cpp
+  grasp_model_command.cpp
   trial_command.cpp
   objects_command.cpp)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_core nbvgrasp_eval CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -25,5 +25,6 @@ void register_replay_command(CLI::App& app, const GlobalOptions& global);
 void register_serve_command(CLI::App& app, const GlobalOptions& global);
 void register_graspability_command(CLI::App& app, const GlobalOptions& global);
 void register_grasp_data_command(CLI::App& app, const GlobalOptions& global);
+void register_grasp_model_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace nbvgrasp::cli
