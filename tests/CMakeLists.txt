@@ -40,6 +40,7 @@ nbvgrasp_add_test(trial_test SOURCES trial_test.cpp LIBS nbvgrasp_replay nbvgras
 nbvgrasp_add_test(loop_test SOURCES loop_test.cpp LIBS nbvgrasp_loop nbvgrasp_robot)
 nbvgrasp_add_test(ode_table_contacts_test SOURCES ode_table_contacts_test.cpp LIBS nbvgrasp_backend_ode nbvgrasp_core PkgConfig::ODE)
 target_include_directories(ode_table_contacts_test PRIVATE ${PROJECT_SOURCE_DIR}/backends/ode)
+nbvgrasp_add_test(grasp_data_test SOURCES grasp_data_test.cpp LIBS nbvgrasp_experiment nbvgrasp_sim nbvgrasp_backends nbvgrasp_robot nlohmann_json::nlohmann_json)
 nbvgrasp_add_test(experiment_test SOURCES experiment_test.cpp LIBS nbvgrasp_experiment nbvgrasp_loop nbvgrasp_sim nbvgrasp_backends nbvgrasp_robot opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 target_compile_definitions(experiment_test PRIVATE NBVGRASP_EXPERIMENT_TEST_CACHE="${CMAKE_CURRENT_BINARY_DIR}/experiment_test_cache")
 add_dependencies(experiment_test nbvgrasp)

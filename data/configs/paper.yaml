@@ -57,6 +57,7 @@ grasp:
   stability_rule: position      # position | quality (active_grasp's rule)
   friction_coefficient: 0.5
   vgn_model: ""                 # weights of the vgn detector (docs/GRASPING.md); empty = none
+  quality_model: ""             # model of the learned detector; empty = data/models/grasp_quality_ode.json
 
 motion:
   linear_velocity: 0.05         # Table 1: 5 cm/s

@@ -70,6 +70,7 @@ void visit_fields(Config& c, Visitor&& v) {
   v.choice("grasp", "stability_rule", c.grasp.stability_rule, {"position", "quality"});
   v.real("grasp", "friction_coefficient", c.grasp.friction_coefficient, 0.0, 10.0);
   v.path("grasp", "vgn_model", c.grasp.vgn_model);
+  v.path("grasp", "quality_model", c.grasp.quality_model);
 
   v.real("motion", "linear_velocity", c.motion.linear_velocity, 1e-4, 1.7);
   v.real("motion", "angular_velocity", c.motion.angular_velocity, 1e-4, 2.5);

@@ -60,8 +60,10 @@ T read(const YAML::Node& node, const std::string& field, const std::string& sour
 }
 
 // One scene's labels, as JSON lines (no trailing newline after the last).
+// *wall_s: time spent executing grasps (added to).
 std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalog& catalog,
-                        const robot::PandaModel& robot, const GraspDataOptions& options) {
+                        const robot::PandaModel& robot, const GraspDataOptions& options,
+                        double* wall_s) {
   const std::string name = scene_name(spec, index);
   const std::string kind = spec.kinds[static_cast<std::size_t>(index) % spec.kinds.size()];
   const std::uint64_t seed = spec.first_seed + static_cast<std::uint64_t>(index);
@@ -152,34 +154,17 @@ std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
     return std::make_pair(best, best_d);
   };
 
-  sim::GraspExecutorOptions eo;
-  eo.start_at_pregrasp = true;
-  const sim::GraspExecutor executor(robot, config.execution, eo);
   json views_json = json::array();
   for (const Pose& T : views) views_json.push_back(pose_array(T));
   std::string text;
-  for (std::size_t ci : chosen) {
+  for (std::size_t n = 0; n < chosen.size(); ++n) {
+    const std::size_t ci = chosen[n];
     const grasp::GraspCandidate& c = candidates[ci];
     const auto [target, distance] = intended_object(c.grasp);
-    sim::BackendSetup setup;
-    setup.scene = &scene;
-    setup.catalog = &catalog;
-    setup.robot = &robot;
-    setup.physics = config.physics;
-    setup.initial_joints = robot.ready();
-    setup.initial_gripper_width =
-        std::min(robot.description().hand.max_width, c.grasp.width + eo.opening_margin);
     const auto t0 = std::chrono::steady_clock::now();
-    sim::GraspOutcome outcome;
-    try {
-      auto backend = sim::make_backend(options.backend, setup);
-      outcome = executor.execute(*backend, c.grasp.pose, c.grasp.width, target);
-    } catch (const PhysicsError& e) {
-      outcome.type = sim::GraspOutcomeType::kPhysicsError;
-      outcome.message = e.what();
-    }
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const sim::GraspOutcome outcome = execute_grasp_from_pregrasp(scene, catalog, robot, config,
+                                                                  options.backend, c.grasp, target);
+    *wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     json features = json::array();
     for (float v : c.features) features.push_back(static_cast<double>(v));
     json line = {{"scene", name},
@@ -198,7 +183,8 @@ std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
                  {"features", features},
                  {"analytic_quality", c.analytic_quality},
                  {"analytic_rejection", grasp::to_string(c.analytic_rejection)},
-                 {"wall_s", wall}};
+                 // Resume needs to know where a scene's block ends (a torn block is redone).
+                 {"last_of_scene", n + 1 == chosen.size()}};
     if (!text.empty()) text += '\n';
     text += line.dump(-1, ' ', false, json::error_handler_t::replace);
   }
@@ -206,6 +192,32 @@ std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
 }
 
 }  // namespace
+
+sim::GraspOutcome execute_grasp_from_pregrasp(const sim::Scene& scene, const ObjectCatalog& catalog,
+                                              const robot::PandaModel& robot, const Config& config,
+                                              const std::string& backend_name,
+                                              const grasp::Grasp& grasp, int object_index) {
+  sim::GraspExecutorOptions eo;
+  eo.start_at_pregrasp = true;
+  const sim::GraspExecutor executor(robot, config.execution, eo);
+  sim::BackendSetup setup;
+  setup.scene = &scene;
+  setup.catalog = &catalog;
+  setup.robot = &robot;
+  setup.physics = config.physics;
+  setup.initial_joints = robot.ready();
+  setup.initial_gripper_width =
+      std::min(robot.description().hand.max_width, grasp.width + eo.opening_margin);
+  try {
+    auto backend = sim::make_backend(backend_name, setup);
+    return executor.execute(*backend, grasp.pose, grasp.width, object_index);
+  } catch (const PhysicsError& e) {
+    sim::GraspOutcome outcome;
+    outcome.type = sim::GraspOutcomeType::kPhysicsError;
+    outcome.message = e.what();
+    return outcome;
+  }
+}
 
 GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::string& source,
                                     const std::string& data_dir) {
@@ -322,12 +334,21 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
             std::to_string(options.shard.count);
   file += ".jsonl";
   summary.output = file;
-  // Resume: scenes with lines in the file are done; a torn tail is cut off.
+  // Resume: scenes whose block is complete are done; an incomplete last block (a torn line or a
+  // block without its last line) is cut off and its scene labelled again.
   std::set<std::string> done;
   {
     const sim::ResultsFile existing = sim::read_results_file(file);
-    for (const std::string& line : existing.lines) done.insert(json::parse(line).at("scene"));
-    if (existing.torn_tail) fs::resize_file(file, existing.valid_bytes);
+    std::size_t offset = 0, complete = 0;
+    for (const std::string& line : existing.lines) {
+      offset += line.size() + 1;
+      const json j = json::parse(line);
+      if (j.value("last_of_scene", false)) {
+        done.insert(j.at("scene").get<std::string>());
+        complete = offset;
+      }
+    }
+    if (fs::exists(file) && complete < fs::file_size(file)) fs::resize_file(file, complete);
   }
   std::vector<int> pending;
   for (int i = 0; i < spec.scene_count; ++i) {
@@ -358,7 +379,6 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
           const json j = json::parse(l);
           ++summary.labels;
           summary.positives += j.at("label").get<int>();
-          summary.label_cpu_s += j.at("wall_s").get<double>();
         }
       }
       arrived.erase(next_write);
@@ -368,12 +388,12 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
         options.on_progress(summary.scenes_done, pending.size(), summary.labels);
     }
   };
-  auto run = [&](std::size_t task) {
-    return label_scene(spec, pending[task], catalog, robot, options);
+  auto run = [&](std::size_t task, double* wall) {
+    return label_scene(spec, pending[task], catalog, robot, options, wall);
   };
   if (options.jobs == 1) {
     for (std::size_t t = 0; t < pending.size(); ++t) {
-      arrived[t] = run(t);
+      arrived[t] = run(t, &summary.label_cpu_s);
       write_ready();
     }
   } else {
@@ -382,7 +402,9 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
         options.jobs,
         [&](std::size_t t) {
           try {
-            return "ok\n" + run(t);
+            double wall = 0.0;
+            const std::string text = run(t, &wall);
+            return "ok " + std::to_string(wall) + "\n" + text;
           } catch (const std::exception& e) {
             return std::string("error\n") + e.what();
           }
@@ -392,8 +414,10 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
           return next_task++;
         },
         [&](std::size_t t, const std::string& result) {
-          if (result.rfind("ok\n", 0) == 0) {
-            arrived[t] = result.substr(3);
+          if (result.rfind("ok ", 0) == 0) {
+            const std::size_t eol = result.find('\n');
+            summary.label_cpu_s += std::stod(result.substr(3, eol - 3));
+            arrived[t] = result.substr(eol + 1);
           } else {
             failures[t] = result.substr(result.find('\n') + 1);
             arrived[t] = "";

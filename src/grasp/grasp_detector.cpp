@@ -4,7 +4,10 @@
 #include <mutex>
 
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/grasp/antipodal_detector.hpp"
+#include "nbvgrasp/grasp/grasp_quality_model.hpp"
+#include "nbvgrasp/grasp/learned_detector.hpp"
 #include "nbvgrasp/grasp/vgn_detector.hpp"
 
 namespace nbvgrasp::grasp {
@@ -18,6 +21,18 @@ struct Registry {
 Registry& registry() {
   static Registry r;  // constructed on first use, not a static initialiser that registers anything
   return r;
+}
+
+// Models shared by path: an experiment builds one detector per trial, the model file is read once.
+std::shared_ptr<const GraspQualityModel> cached_model(const std::string& path) {
+  static std::mutex mutex;
+  static std::map<std::string, std::shared_ptr<const GraspQualityModel>> models;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto it = models.find(path);
+  if (it != models.end()) return it->second;
+  auto model = std::make_shared<const GraspQualityModel>(GraspQualityModel::load(path));
+  models[path] = model;
+  return model;
 }
 
 }  // namespace
@@ -35,6 +50,14 @@ void register_builtin_grasp_detectors() {
                           [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
                             return std::make_unique<AntipodalDetector>(config);
                           });
+  register_grasp_detector("learned", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
+    LearnedDetectorOptions options;
+    options.sampler.friction_coefficient = config.friction_coefficient;
+    const std::string path = config.quality_model.empty()
+                                 ? default_data_dir() + "/models/grasp_quality_ode.json"
+                                 : config.quality_model;
+    return std::make_unique<LearnedDetector>(options, cached_model(path));
+  });
   // Only a build with LibTorch can run VGN; elsewhere asking for it explains why it is missing.
   if (vgn_available())
     register_grasp_detector("vgn", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {

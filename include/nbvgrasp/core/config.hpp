@@ -80,6 +80,9 @@ struct GraspConfig {
   double friction_coefficient = 0.5;  ///< friction cone used by the analytic detector
   /// Weights of the `vgn` detector (scripts/convert_vgn_weights.py output); empty = none.
   std::string vgn_model;
+  /// Model of the `learned` detector (`nbvgrasp grasp-model train`); empty = the shipped
+  /// <data>/models/grasp_quality_ode.json.
+  std::string quality_model;
 };
 
 struct MotionConfig {

@@ -9,6 +9,8 @@
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/experiment/experiment.hpp"
+#include "nbvgrasp/grasp/grasp.hpp"
+#include "nbvgrasp/sim/grasp_executor.hpp"
 
 namespace nbvgrasp {
 class ObjectCatalog;
@@ -63,6 +65,15 @@ struct GraspDataSummary {
   double label_cpu_s = 0.0;  ///< summed wall time of the executions in the workers
 };
 
+/// One label: `grasp` executed on a fresh engine built from `scene`, starting at the pregrasp
+/// (GraspExecutorOptions::start_at_pregrasp: contact there is a collision), closing with
+/// config.execution's force, lifting and holding; success = object `object_index` held at the end.
+/// Engine blow-ups are kPhysicsError outcomes.
+sim::GraspOutcome execute_grasp_from_pregrasp(const sim::Scene& scene, const ObjectCatalog& catalog,
+                                              const robot::PandaModel& robot, const Config& config,
+                                              const std::string& backend_name,
+                                              const grasp::Grasp& grasp, int object_index);
+
 /// Labels the spec's scenes (of `options.shard`, not yet in the output): generates each scene
 /// (SceneGenerator, ODE settling, cached as <out>/scenes/<scene>.json so another engine labels the
 /// same scene), fuses 1-6 random rendered views into the TSDF, takes the learned detector's
@@ -71,7 +82,7 @@ struct GraspDataSummary {
 /// the object the contacts lie on is held after the lift and hold. Writes <out>/dataset.json
 /// (format, version, feature names, spec) and one JSON line per grasp. Resumable: a scene's lines
 /// are written together; scenes already in the output are skipped, a torn last line is removed.
-/// Same spec and engine give the same bytes (apart from "wall_s").
+/// Same spec and engine give the same bytes (any --jobs, after any resume).
 GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCatalog& catalog,
                                      const robot::PandaModel& robot,
                                      const GraspDataOptions& options);

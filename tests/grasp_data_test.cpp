@@ -1,0 +1,188 @@
+// Grasp data (the learned quality's labels): the pregrasp-start execution on hand-built scenes, on
+// both engines, and the generator's determinism, resume and spec errors.
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "nbvgrasp/backends/register_backends.hpp"
+#include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/experiment/grasp_data.hpp"
+#include "nbvgrasp/grasp/grasp_features.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "physics_test_util.hpp"
+
+namespace nbvgrasp {
+namespace {
+
+namespace fs = std::filesystem;
+using sim::GraspOutcomeType;
+
+grasp::Grasp top_grasp(const Eigen::Vector3d& p, const Eigen::Vector3d& closing, double width) {
+  grasp::Grasp g;
+  g.pose = grasp::grasp_pose(p, Eigen::Vector3d(0, 0, -1), closing);
+  g.width = width;
+  return g;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class GraspLabelTest : public ::testing::TestWithParam<std::string> {
+ protected:
+  static void SetUpTestSuite() {
+    backends::register_builtin_backends();
+    catalog_ = new ObjectCatalog(test::physics_catalog());
+    model_ = new robot::PandaModel(
+        robot::load_robot_description(test::data_dir() + "/robots/panda.yaml"));
+  }
+  static void TearDownTestSuite() {
+    delete catalog_;
+    delete model_;
+  }
+  sim::GraspOutcome label(const sim::Scene& scene, const grasp::Grasp& g, int object) const {
+    return experiment::execute_grasp_from_pregrasp(scene, *catalog_, *model_, Config(), GetParam(),
+                                                   g, object);
+  }
+  static ObjectCatalog* catalog_;
+  static robot::PandaModel* model_;
+};
+ObjectCatalog* GraspLabelTest::catalog_ = nullptr;
+robot::PandaModel* GraspLabelTest::model_ = nullptr;
+
+TEST_P(GraspLabelTest, TopGraspAcrossABoxHoldsIt) {
+  // A 5 cm cube of 0.1 kg on the table; pads 1.5 cm below its top.
+  const sim::Scene scene = test::one_object_scene("box5_light", test::make_pose({0.5, 0.0, 0.025}));
+  const auto out = label(scene, top_grasp({0.5, 0.0, 0.035}, {0, 1, 0}, 0.05), 0);
+  EXPECT_EQ(out.type, GraspOutcomeType::kSuccess) << out.message;
+}
+
+TEST_P(GraspLabelTest, GraspIntoTheTableFails) {
+  // The TCP 5 mm above the table: the finger tips (1 cm beyond the TCP) reach into it.
+  const sim::Scene scene = test::one_object_scene("box5_light", test::make_pose({0.5, 0.0, 0.025}));
+  const auto out = label(scene, top_grasp({0.5, 0.0, 0.005}, {0, 1, 0}, 0.05), 0);
+  EXPECT_NE(out.type, GraspOutcomeType::kSuccess) << out.message;
+  EXPECT_EQ(out.type, GraspOutcomeType::kCollision) << out.message;
+}
+
+TEST_P(GraspLabelTest, GraspWhoseFingerLandsOnANeighbourFails) {
+  // A second cube 1 cm beside the target along the closing line: the open finger (opening 7 cm)
+  // comes down on it.
+  sim::Scene scene = test::one_object_scene("box5_light", test::make_pose({0.5, 0.0, 0.025}));
+  scene.objects.push_back({"box5", test::make_pose({0.5, 0.06, 0.025})});
+  const auto out = label(scene, top_grasp({0.5, 0.0, 0.035}, {0, 1, 0}, 0.05), 0);
+  EXPECT_EQ(out.type, GraspOutcomeType::kCollision) << out.message;
+}
+
+INSTANTIATE_TEST_SUITE_P(Engines, GraspLabelTest,
+                         ::testing::Values(std::string("ode"), std::string("simbody")),
+                         [](const ::testing::TestParamInfo<std::string>& info) {
+                           return info.param;
+                         });
+
+class GraspDataGeneratorTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    backends::register_builtin_backends();
+    catalog_ = new ObjectCatalog(ObjectCatalog::load(test::data_dir() + "/objects/catalog.json"));
+    model_ = new robot::PandaModel(
+        robot::load_robot_description(test::data_dir() + "/robots/panda.yaml"));
+  }
+  static void TearDownTestSuite() {
+    delete catalog_;
+    delete model_;
+  }
+  static experiment::GraspDataSpec small_spec() {
+    return experiment::parse_grasp_data_spec(
+        "name: t\nkinds: [packed]\nfirst_seed: 4100\nscenes: 2\nviews: {min: 2, max: 3}\n"
+        "grasps_per_scene: 3\n",
+        "test spec", test::data_dir());
+  }
+  static std::string out_dir(const std::string& name) {
+    const fs::path p = fs::temp_directory_path() / ("nbvgrasp_grasp_data_" + name);
+    fs::remove_all(p);
+    return p.string();
+  }
+  static ObjectCatalog* catalog_;
+  static robot::PandaModel* model_;
+};
+ObjectCatalog* GraspDataGeneratorTest::catalog_ = nullptr;
+robot::PandaModel* GraspDataGeneratorTest::model_ = nullptr;
+
+TEST_F(GraspDataGeneratorTest, SameSpecGivesTheSameBytesAcrossJobsAndResume) {
+  experiment::GraspDataOptions a;
+  a.out_dir = out_dir("a");
+  const auto sa = experiment::generate_grasp_data(small_spec(), *catalog_, *model_, a);
+  EXPECT_EQ(sa.scenes_done, 2u);
+  EXPECT_EQ(sa.labels, 6u);
+  // Two workers, and a run that stops after one scene and is resumed.
+  experiment::GraspDataOptions b;
+  b.out_dir = out_dir("b");
+  b.jobs = 2;
+  b.limit = 1;
+  experiment::generate_grasp_data(small_spec(), *catalog_, *model_, b);
+  b.limit.reset();
+  const auto sb = experiment::generate_grasp_data(small_spec(), *catalog_, *model_, b);
+  EXPECT_EQ(sb.scenes_skipped, 1u);
+  EXPECT_EQ(slurp(sa.output), slurp(sb.output));
+  // Every line carries what the issue asks of a label.
+  std::ifstream in(sa.output);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j.at("features").size(), static_cast<std::size_t>(grasp::kGraspFeatureCount));
+    for (const char* key : {"scene", "scene_seed", "views", "grasp", "engine", "outcome", "label",
+                            "analytic_quality"})
+      EXPECT_TRUE(j.contains(key)) << key;
+  }
+  const auto manifest = nlohmann::json::parse(slurp(a.out_dir + "/dataset.json"));
+  EXPECT_EQ(manifest.at("feature_names"), nlohmann::json(grasp::grasp_feature_names()));
+}
+
+TEST_F(GraspDataGeneratorTest, TornLastLineIsRemovedAndItsSceneRelabelled) {
+  experiment::GraspDataOptions o;
+  o.out_dir = out_dir("torn");
+  const auto s1 = experiment::generate_grasp_data(small_spec(), *catalog_, *model_, o);
+  const std::string full = slurp(s1.output);
+  {
+    std::ofstream out(s1.output, std::ios::trunc | std::ios::binary);
+    out << full.substr(0, full.size() - 20);  // the second scene's last line cut
+  }
+  const auto s2 = experiment::generate_grasp_data(small_spec(), *catalog_, *model_, o);
+  // The second scene's block was incomplete: cut off and labelled again, to the same bytes.
+  EXPECT_EQ(s2.scenes_skipped, 1u);
+  EXPECT_EQ(s2.scenes_done, 1u);
+  EXPECT_EQ(slurp(s1.output), full);
+}
+
+TEST(GraspDataSpec, EvaluationSeedsAreRefused) {
+  try {
+    experiment::parse_grasp_data_spec("first_seed: 990\nscenes: 20\n", "s.yaml", test::data_dir());
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("1000-1099"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("s.yaml"), std::string::npos) << e.what();
+  }
+}
+
+TEST(GraspDataSpec, UnknownFieldAndBadKindNameTheField) {
+  EXPECT_THROW(experiment::parse_grasp_data_spec("scnes: 3\n", "s.yaml", test::data_dir()),
+               ConfigError);
+  try {
+    experiment::parse_grasp_data_spec("kinds: [heap]\n", "s.yaml", test::data_dir());
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("heap"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace nbvgrasp
