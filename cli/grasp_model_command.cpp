@@ -48,8 +48,8 @@ void run_train(const TrainCommandOptions& o, const GlobalOptions& g) {
     std::cout << j.dump() << "\n";
   } else {
     std::cout << "grasp-model train: wrote " << o.out << " (" << used.rows() << " rows, "
-              << used.positives() << " successes, " << model.feature_names().size()
-              << " features, " << o.train.rounds << " rounds)\n";
+              << used.positives() << " successes, " << model.feature_names().size() << " features, "
+              << o.train.rounds << " rounds)\n";
   }
 }
 
@@ -75,11 +75,10 @@ void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
   info.engine = o.engine;
   sim::write_grasp_model_report(scorers, info, o.out);
   if (g.json) {
-    std::cout << nlohmann::json::parse(sim::grasp_model_metrics_json(scorers, info)).dump()
-              << "\n";
+    std::cout << nlohmann::json::parse(sim::grasp_model_metrics_json(scorers, info)).dump() << "\n";
   } else {
-    std::cout << sim::grasp_model_summary_markdown(scorers, info)
-              << "\ngrasp-model eval: wrote " << o.out << "/{metrics.json,summary.md,"
+    std::cout << sim::grasp_model_summary_markdown(scorers, info) << "\ngrasp-model eval: wrote "
+              << o.out << "/{metrics.json,summary.md,"
               << "reliability.png}\n";
   }
 }
@@ -87,14 +86,17 @@ void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
 }  // namespace
 
 void register_grasp_model_command(CLI::App& app, const GlobalOptions& global) {
-  CLI::App* cmd = app.add_subcommand(
-      "grasp-model", "Learned grasp success probability (XGBoost): train on grasp datasets, "
-                     "evaluate against the analytic quality");
+  CLI::App* cmd =
+      app.add_subcommand("grasp-model",
+                         "Learned grasp success probability (XGBoost): train on grasp datasets, "
+                         "evaluate against the analytic quality");
   cmd->require_subcommand(1);
 
   auto t = std::make_shared<TrainCommandOptions>();
   CLI::App* train = cmd->add_subcommand("train", "Train the model on grasp datasets");
-  train->add_option("--data", t->data, "Grasp dataset directory (dataset.json + *.jsonl; repeatable)")
+  train
+      ->add_option("--data", t->data,
+                   "Grasp dataset directory (dataset.json + *.jsonl; repeatable)")
       ->required()
       ->check(CLI::ExistingDirectory);
   train->add_option("--out", t->out, "Model file to write (XGBoost JSON)")->required();
@@ -108,8 +110,9 @@ void register_grasp_model_command(CLI::App& app, const GlobalOptions& global) {
 
   auto e = std::make_shared<EvalCommandOptions>();
   CLI::App* eval = cmd->add_subcommand(
-      "eval", "Score a grasp dataset with the model and the analytic quality; write metrics.json, "
-              "summary.md, reliability.png");
+      "eval",
+      "Score a grasp dataset with the model and the analytic quality; write metrics.json, "
+      "summary.md, reliability.png");
   eval->add_option("--model", e->model, "Model file written by `grasp-model train`")->required();
   eval->add_option("--data", e->data, "Grasp dataset directory (repeatable)")
       ->required()

@@ -31,7 +31,8 @@ using Json = nlohmann::json;
 // A fresh directory per test (ctest runs tests in parallel processes).
 fs::path test_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path dir = fs::temp_directory_path() / ("nbvgrasp_gqm_test_" + std::to_string(getpid())) /
+  const fs::path dir = fs::temp_directory_path() /
+                       ("nbvgrasp_gqm_test_" + std::to_string(getpid())) /
                        (std::string(info->test_suite_name()) + "_" + info->name());
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -96,7 +97,8 @@ void write_synthetic(const fs::path& dir, int first_scene, int scenes, int per_s
       for (double& v : f) v = n01(rng);
       const int label = f[0] + 0.5 * f[1] > 0.1 ? 1 : 0;
       if (c % 10 == 3) f[5] = std::numeric_limits<double>::quiet_NaN();
-      const double analytic = std::clamp(0.5 + 0.2 * (f[0] + 0.5 * f[1]) + 0.3 * n01(rng), 0.0, 1.0);
+      const double analytic =
+          std::clamp(0.5 + 0.2 * (f[0] + 0.5 * f[1]) + 0.3 * n01(rng), 0.0, 1.0);
       out << row("packed-" + std::to_string(s), engine, c, label, f, analytic).dump() << "\n";
     }
     out << "\n";
@@ -355,6 +357,25 @@ TEST(GraspQualityModel, LoadedModelPredictsAsTrained) {
   EXPECT_TRUE(loaded.predict_batch({}, 0).empty());
 }
 
+TEST(GraspQualityModel, FlatTreesMatchXGBoostPrediction) {
+  const fs::path dir = test_dir();
+  write_synthetic(dir / "data", 0, 30, 20, 12);
+  GraspDataset d = load_grasp_dataset((dir / "data").string());
+  // Missing values in every feature, values on split thresholds are covered by the data itself.
+  for (std::size_t i = 0; i < d.features.size(); i += 7)
+    d.features[i] = std::numeric_limits<float>::quiet_NaN();
+  for (const TrainOptions& o : {quick_options(), TrainOptions{}}) {
+    const GraspQualityModel m = train_grasp_quality_model(d, o, (dir / "model.json").string());
+    const std::vector<double> fast = m.predict_batch(d.features, d.rows());
+    const std::vector<double> reference = m.predict_batch_xgboost(d.features.data(), d.rows());
+    ASSERT_EQ(fast.size(), reference.size());
+    for (std::size_t i = 0; i < fast.size(); ++i) EXPECT_EQ(fast[i], reference[i]) << "row " << i;
+    // All-missing rows take every default direction.
+    const std::vector<float> missing(d.num_features(), std::numeric_limits<float>::quiet_NaN());
+    EXPECT_EQ(m.predict(missing), m.predict_batch_xgboost(missing.data(), 1)[0]);
+  }
+}
+
 TEST(GraspQualityModel, TrainRejectsBadInput) {
   const fs::path dir = test_dir();
   write_synthetic(dir / "data", 0, 4, 10, 5);
@@ -442,18 +463,18 @@ TEST(GraspModelCli, TrainAndEvalEndToEnd) {
   write_synthetic(dir / "train_simbody", 100, 4, 15, 8, "simbody");
   write_synthetic(dir / "test", 500, 8, 15, 9);
   const std::string model = (dir / "model.json").string();
-  const test::CommandResult train = test::run_cli(
-      "grasp-model train --data " + (dir / "train").string() + " --data " +
-      (dir / "train_simbody").string() + " --engine ode --out " + model +
-      " --seed 3 --rounds 40 --max-depth 4");
+  const test::CommandResult train =
+      test::run_cli("grasp-model train --data " + (dir / "train").string() + " --data " +
+                    (dir / "train_simbody").string() + " --engine ode --out " + model +
+                    " --seed 3 --rounds 40 --max-depth 4");
   ASSERT_EQ(train.exit_code, 0) << train.output;
   EXPECT_NE(train.output.find("240 rows"), std::string::npos) << train.output;
   ASSERT_TRUE(fs::exists(model));
 
   const fs::path report = dir / "report";
-  const test::CommandResult eval = test::run_cli("grasp-model eval --model " + model + " --data " +
-                                                 (dir / "test").string() + " --out " +
-                                                 report.string() + " --engine ode");
+  const test::CommandResult eval =
+      test::run_cli("grasp-model eval --model " + model + " --data " + (dir / "test").string() +
+                    " --out " + report.string() + " --engine ode");
   ASSERT_EQ(eval.exit_code, 0) << eval.output;
   EXPECT_TRUE(fs::exists(report / "reliability.png"));
   EXPECT_GT(fs::file_size(report / "reliability.png"), 1000u);
@@ -469,9 +490,9 @@ TEST(GraspModelCli, TrainAndEvalEndToEnd) {
   EXPECT_GT(metrics["scorers"][0]["auc"].get<double>(), 0.9);
   EXPECT_EQ(metrics["scorers"][0]["reliability"].size(), 10u);
 
-  const test::CommandResult json_eval = test::run_cli(
-      "grasp-model eval --model " + model + " --data " + (dir / "test").string() + " --out " +
-      (dir / "report2").string() + " --json");
+  const test::CommandResult json_eval =
+      test::run_cli("grasp-model eval --model " + model + " --data " + (dir / "test").string() +
+                    " --out " + (dir / "report2").string() + " --json");
   ASSERT_EQ(json_eval.exit_code, 0) << json_eval.output;
   EXPECT_EQ(Json::parse(json_eval.output)["scorers"][0]["rows"], 120);
 }
@@ -480,18 +501,17 @@ TEST(GraspModelCli, ErrorsAreOneLineAndNonZero) {
   const fs::path dir = test_dir();
   write_synthetic(dir / "data", 0, 4, 10, 10);
   write_text(dir / "bad.json", "{ not json");
-  const test::CommandResult r = test::run_cli("grasp-model eval --model " +
-                                              (dir / "bad.json").string() + " --data " +
-                                              (dir / "data").string() + " --out " +
-                                              (dir / "out").string());
+  const test::CommandResult r =
+      test::run_cli("grasp-model eval --model " + (dir / "bad.json").string() + " --data " +
+                    (dir / "data").string() + " --out " + (dir / "out").string());
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("bad.json"), std::string::npos) << r.output;
   EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
 
   write_text(dir / "data" / "part-000.jsonl", "{\"scene\": \"cut");
-  const test::CommandResult t = test::run_cli("grasp-model train --data " +
-                                              (dir / "data").string() + " --out " +
-                                              (dir / "m.json").string());
+  const test::CommandResult t =
+      test::run_cli("grasp-model train --data " + (dir / "data").string() + " --out " +
+                    (dir / "m.json").string());
   EXPECT_NE(t.exit_code, 0);
   EXPECT_NE(t.output.find("part-000.jsonl:1"), std::string::npos) << t.output;
 }

@@ -45,12 +45,15 @@ std::string string_field(const Json& j, const char* name, const std::string& at)
 std::vector<std::string> read_feature_names(const std::string& dir) {
   const std::string path = (fs::path(dir) / "dataset.json").string();
   if (!fs::is_directory(dir))
-    throw InputError(dir + ": not a directory (expected a grasp dataset directory with "
-                           "dataset.json and *.jsonl label files)");
+    throw InputError(dir +
+                     ": not a directory (expected a grasp dataset directory with "
+                     "dataset.json and *.jsonl label files)");
   std::ifstream in(path);
   if (!in)
-    throw InputError(path + ": missing (a grasp dataset directory needs dataset.json with "
-                            "format \"" + std::string(kGraspDatasetFormat) + "\")");
+    throw InputError(path +
+                     ": missing (a grasp dataset directory needs dataset.json with "
+                     "format \"" +
+                     std::string(kGraspDatasetFormat) + "\")");
   Json j;
   try {
     j = Json::parse(in);
@@ -59,8 +62,7 @@ std::vector<std::string> read_feature_names(const std::string& dir) {
   }
   if (!j.is_object()) throw InputError(path + ": expected a JSON object");
   const Json& format = field(j, "format", path, "\"nbvgrasp-grasp-data\"");
-  if (format != kGraspDatasetFormat)
-    bad_field(path, "format", format, "\"nbvgrasp-grasp-data\"");
+  if (format != kGraspDatasetFormat) bad_field(path, "format", format, "\"nbvgrasp-grasp-data\"");
   const Json& version = field(j, "version", path, "1");
   if (!version.is_number_integer() || version.get<int>() != kGraspDatasetVersion)
     bad_field(path, "version", version, "1 (the version this build reads)");
@@ -90,8 +92,9 @@ void read_label_file(const std::string& path, GraspDataset& data) {
     try {
       j = Json::parse(text);
     } catch (const Json::exception&) {
-      throw InputError(at + ": not valid JSON (a truncated or corrupt line; expected one JSON "
-                            "object per line)");
+      throw InputError(at +
+                       ": not valid JSON (a truncated or corrupt line; expected one JSON "
+                       "object per line)");
     }
     if (!j.is_object()) throw InputError(at + ": expected a JSON object per line");
     const std::string scene = string_field(j, "scene", at);
@@ -106,8 +109,7 @@ void read_label_file(const std::string& path, GraspDataset& data) {
     if (!aq.is_number() || !(aq.get<double>() >= 0.0 && aq.get<double>() <= 1.0))
       bad_field(at, "analytic_quality", aq, "a number in [0, 1]");
     const Json& feats = field(j, "features", at, "an array of numbers or null");
-    if (!feats.is_array())
-      bad_field(at, "features", feats, "an array of numbers or null");
+    if (!feats.is_array()) bad_field(at, "features", feats, "an array of numbers or null");
     if (feats.size() != nf)
       throw InputError(at + ": field 'features' has " + std::to_string(feats.size()) +
                        " values, expected " + std::to_string(nf) +

@@ -81,8 +81,8 @@ BestGraspPrecision best_grasp_precision(const std::vector<double>& scores,
   out.groups = best.size();
   for (const auto& [group, row] : best)
     if (labels[row] == 1) ++out.hits;
-  out.precision = out.groups ? static_cast<double>(out.hits) / static_cast<double>(out.groups)
-                             : kNaN;
+  out.precision =
+      out.groups ? static_cast<double>(out.hits) / static_cast<double>(out.groups) : kNaN;
   return out;
 }
 
@@ -124,8 +124,7 @@ ScorerMetrics evaluate_scorer(const std::string& name, const std::vector<double>
   m.auc = roc_auc(scores, data.labels);
   m.brier = brier_score(scores, data.labels);
   std::vector<std::string> groups(data.rows());
-  for (std::size_t i = 0; i < data.rows(); ++i)
-    groups[i] = data.engines[i] + "/" + data.groups[i];
+  for (std::size_t i = 0; i < data.rows(); ++i) groups[i] = data.engines[i] + "/" + data.groups[i];
   m.best_grasp = best_grasp_precision(scores, data.labels, groups, data.candidates);
   m.reliability = reliability_diagram(scores, data.labels, 10);
   return m;

@@ -2,12 +2,14 @@
 
 #include <xgboost/c_api.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -96,7 +98,8 @@ std::vector<std::string> read_attributes(const Json& model, const std::string& p
   const std::string version = attrs->value(kVersionAttr, "");
   if (version != std::to_string(kGraspQualityModelVersion))
     throw InputError(path + ": attribute " + kVersionAttr + " is \"" + version + "\", expected \"" +
-                     std::to_string(kGraspQualityModelVersion) + "\" (the version this build reads)");
+                     std::to_string(kGraspQualityModelVersion) +
+                     "\" (the version this build reads)");
   std::vector<std::string> names;
   try {
     const Json list = Json::parse(attrs->value(kFeaturesAttr, ""));
@@ -113,8 +116,8 @@ std::vector<std::string> read_attributes(const Json& model, const std::string& p
 // __array_interface__ of a float32 row-major matrix, as XGBoost's in-place prediction reads it.
 std::string array_interface(const float* data, std::size_t rows, std::size_t cols) {
   std::ostringstream s;
-  s << R"({"data": [)" << reinterpret_cast<std::uintptr_t>(data) << R"(, true], "shape": [)"
-    << rows << ", " << cols << R"(], "typestr": "<f4", "version": 3})";
+  s << R"({"data": [)" << reinterpret_cast<std::uintptr_t>(data) << R"(, true], "shape": [)" << rows
+    << ", " << cols << R"(], "typestr": "<f4", "version": 3})";
   return s.str();
 }
 
@@ -124,22 +127,187 @@ constexpr const char* kPredictConfig =
 
 }  // namespace
 
-GraspQualityModel::GraspQualityModel(void* booster, std::vector<std::string> feature_names,
-                                     std::string path)
-    : booster_(booster), feature_names_(std::move(feature_names)), path_(std::move(path)) {}
+// The trees of a binary:logistic gbtree model as one flat node array. A leaf points to itself on
+// both sides and keeps its value in `threshold`, so every row of a tree takes the tree's depth in
+// steps without a branch on the node kind, and the rows of a block walk the tree together.
+struct detail::GraspQualityForest {
+  static constexpr std::uint32_t kDefaultRight = 0x80000000u;
+  struct Node {
+    float threshold;        ///< split: go left when value < threshold; leaf: the leaf value
+    std::uint32_t feature;  ///< split feature | kDefaultRight when a missing value goes right
+    std::int32_t child[2];  ///< left, right (relative to the tree's first node)
+  };
+  std::vector<Node> nodes;
+  std::vector<std::uint32_t> tree_begin;
+  std::vector<std::uint32_t> tree_depth;  ///< edges on the tree's longest root-to-leaf path
+  float base_margin = 0.0f;
+  std::size_t num_features = 0;
+
+  void predict(const float* x, std::size_t rows, double* out) const;
+};
+
+namespace {
+
+using Forest = detail::GraspQualityForest;
+
+// Same float arithmetic as XGBoost: margin = base + sum of leaves in tree order, then sigmoid.
+float sigmoid(float x) { return 1.0f / (1.0f + std::exp(-x)); }
+
+const Json& member(const Json& j, const char* key, const std::string& path) {
+  if (!j.is_object() || !j.contains(key))
+    throw InputError(path + ": XGBoost model without '" + key + "' (corrupt model file)");
+  return j[key];
+}
+
+float number(const Json& v, const std::string& path, const char* what) {
+  if (v.is_number()) return v.get<float>();
+  if (v.is_string()) {
+    try {
+      return std::stof(v.get<std::string>());
+    } catch (const std::exception&) {
+    }
+  }
+  throw InputError(path + ": XGBoost model field " + what + " is " + v.dump() +
+                   ", expected a number");
+}
+
+std::shared_ptr<const Forest> compile_forest(const Json& model, std::size_t num_features,
+                                             const std::string& path) {
+  const Json& learner = member(model, "learner", path);
+  const std::string objective = member(member(learner, "objective", path), "name", path).dump();
+  if (objective != "\"binary:logistic\"")
+    throw InputError(path + ": objective is " + objective + ", expected \"binary:logistic\"");
+  const Json& booster = member(learner, "gradient_booster", path);
+  if (member(booster, "name", path) != "gbtree")
+    throw InputError(path + ": booster is " + booster["name"].dump() + ", expected \"gbtree\"");
+  const float base_score = number(
+      member(member(learner, "learner_model_param", path), "base_score", path), path, "base_score");
+  if (!(base_score > 0.0f && base_score < 1.0f))
+    throw InputError(path + ": base_score " + std::to_string(base_score) + " outside (0, 1)");
+  auto forest = std::make_shared<Forest>();
+  forest->num_features = num_features;
+  forest->base_margin = -std::log(1.0f / base_score - 1.0f);
+  for (const Json& tree : member(member(booster, "model", path), "trees", path)) {
+    const Json& lefts = member(tree, "left_children", path);
+    const Json& rights = member(tree, "right_children", path);
+    const Json& conds = member(tree, "split_conditions", path);
+    const Json& features = member(tree, "split_indices", path);
+    const Json& defaults = member(tree, "default_left", path);
+    const std::size_t n = lefts.size();
+    const std::string bad = path + ": tree " + std::to_string(forest->tree_begin.size());
+    if (n == 0 || rights.size() != n || conds.size() != n || features.size() != n ||
+        defaults.size() != n)
+      throw InputError(bad + " has node arrays of different lengths (corrupt model file)");
+    if (tree.contains("split_type"))
+      for (const Json& t : tree["split_type"])
+        if (t != 0) throw InputError(bad + " has categorical splits, which are not supported");
+    forest->tree_begin.push_back(static_cast<std::uint32_t>(forest->nodes.size()));
+    for (std::size_t i = 0; i < n; ++i) {
+      Forest::Node node{};
+      node.threshold = number(conds[i], path, "split_conditions");
+      const int left = lefts[i].get<int>(), right = rights[i].get<int>();
+      if (left == -1) {  // leaf
+        node.child[0] = node.child[1] = static_cast<std::int32_t>(i);
+      } else {
+        const long f = features[i].get<long>();
+        if (left < 0 || right < 0 || static_cast<std::size_t>(left) >= n ||
+            static_cast<std::size_t>(right) >= n || f < 0 ||
+            static_cast<std::size_t>(f) >= num_features)
+          throw InputError(bad + " node " + std::to_string(i) +
+                           ": child or feature index out of range (corrupt model file)");
+        const bool default_left =
+            defaults[i].is_boolean() ? defaults[i].get<bool>() : defaults[i].get<int>() != 0;
+        node.feature = static_cast<std::uint32_t>(f) | (default_left ? 0u : Forest::kDefaultRight);
+        node.child[0] = left;
+        node.child[1] = right;
+      }
+      forest->nodes.push_back(node);
+    }
+    // Depth by walking down from the root; a cycle (corrupt file) would exceed n.
+    std::vector<std::pair<std::int32_t, std::uint32_t>> stack = {{0, 0}};
+    std::uint32_t depth = 0;
+    const Forest::Node* t = forest->nodes.data() + forest->tree_begin.back();
+    while (!stack.empty()) {
+      const auto [id, d] = stack.back();
+      stack.pop_back();
+      if (d > n) throw InputError(bad + " is not a tree (corrupt model file)");
+      depth = std::max(depth, d);
+      if (t[id].child[0] != id) {
+        stack.push_back({t[id].child[0], d + 1});
+        stack.push_back({t[id].child[1], d + 1});
+      }
+    }
+    forest->tree_depth.push_back(depth);
+  }
+  return forest;
+}
+
+}  // namespace
+
+namespace {
+
+// Adds the leaf values of every tree to margin[0..n) for rows block[0..n); kFull: n == kBlock, a
+// compile-time trip count. The rows walk each tree together: their node loads are independent,
+// so they overlap.
+template <std::size_t kBlock, bool kFull>
+void walk_trees(const Forest& f, const float* block, std::size_t n, float* margin) {
+  const std::size_t nf = f.num_features;
+  const std::size_t count = kFull ? kBlock : n;
+  for (std::size_t t = 0; t < f.tree_begin.size(); ++t) {
+    const Forest::Node* tree = f.nodes.data() + f.tree_begin[t];
+    std::int32_t id[kBlock] = {};
+    for (std::uint32_t d = 0; d < f.tree_depth[t]; ++d) {
+      for (std::size_t r = 0; r < count; ++r) {
+        const Forest::Node& node = tree[id[r]];
+        const float v = block[r * nf + (node.feature & ~Forest::kDefaultRight)];
+        // Right when v >= threshold, or when v is missing and its default is right.
+        const unsigned right = static_cast<unsigned>(v >= node.threshold) |
+                               (static_cast<unsigned>(v != v) & (node.feature >> 31));
+        id[r] = node.child[right];
+      }
+    }
+    for (std::size_t r = 0; r < count; ++r) margin[r] += tree[id[r]].threshold;
+  }
+}
+
+}  // namespace
+
+void detail::GraspQualityForest::predict(const float* x, std::size_t rows, double* out) const {
+  constexpr std::size_t kBlock = 16;
+  for (std::size_t r0 = 0; r0 < rows; r0 += kBlock) {
+    const std::size_t n = std::min(kBlock, rows - r0);
+    float margin[kBlock];
+    std::fill(margin, margin + kBlock, base_margin);
+    if (n == kBlock) {
+      walk_trees<kBlock, true>(*this, x + r0 * num_features, n, margin);
+    } else {
+      walk_trees<kBlock, false>(*this, x + r0 * num_features, n, margin);
+    }
+    for (std::size_t r = 0; r < n; ++r) out[r0 + r] = static_cast<double>(sigmoid(margin[r]));
+  }
+}
+
+GraspQualityModel::GraspQualityModel(void* booster, std::shared_ptr<const Forest> forest,
+                                     std::vector<std::string> feature_names, std::string path)
+    : booster_(booster),
+      forest_(std::move(forest)),
+      feature_names_(std::move(feature_names)),
+      path_(std::move(path)) {}
 
 GraspQualityModel GraspQualityModel::load(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in || std::filesystem::is_directory(path))
-    throw InputError(path + ": cannot open the grasp quality model (expected a model .json file "
-                            "written by `nbvgrasp grasp-model train`)");
+    throw InputError(path +
+                     ": cannot open the grasp quality model (expected a model .json file "
+                     "written by `nbvgrasp grasp-model train`)");
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   Json model;
   try {
     model = Json::parse(bytes);
   } catch (const Json::exception&) {
-    throw InputError(path + ": not valid JSON (corrupt or truncated grasp quality model; expected "
-                            "XGBoost's JSON model written by `nbvgrasp grasp-model train`)");
+    throw InputError(path +
+                     ": not valid JSON (corrupt or truncated grasp quality model; expected "
+                     "XGBoost's JSON model written by `nbvgrasp grasp-model train`)");
   }
   std::vector<std::string> names = read_attributes(model, path);
   BoosterHandle b = booster_from_json(bytes, path);
@@ -149,11 +317,18 @@ GraspQualityModel GraspQualityModel::load(const std::string& path) {
     throw InputError(path + ": the trees use " + std::to_string(num_features) + " features but " +
                      kFeaturesAttr + " names " + std::to_string(names.size()));
   }
-  return GraspQualityModel(b, std::move(names), path);
+  std::shared_ptr<const Forest> forest;
+  try {
+    forest = compile_forest(model, names.size(), path);
+  } catch (...) {
+    XGBoosterFree(b);
+    throw;
+  }
+  return GraspQualityModel(b, std::move(forest), std::move(names), path);
 }
 
 GraspQualityModel::GraspQualityModel(const GraspQualityModel& other)
-    : feature_names_(other.feature_names_), path_(other.path_) {
+    : forest_(other.forest_), feature_names_(other.feature_names_), path_(other.path_) {
   if (other.booster_)
     booster_ = booster_from_json(save_to_json(as_booster(other.booster_), path_), path_);
 }
@@ -168,6 +343,7 @@ GraspQualityModel& GraspQualityModel::operator=(const GraspQualityModel& other) 
 
 GraspQualityModel::GraspQualityModel(GraspQualityModel&& other) noexcept
     : booster_(std::exchange(other.booster_, nullptr)),
+      forest_(std::move(other.forest_)),
       feature_names_(std::move(other.feature_names_)),
       path_(std::move(other.path_)) {}
 
@@ -175,6 +351,7 @@ GraspQualityModel& GraspQualityModel::operator=(GraspQualityModel&& other) noexc
   if (this != &other) {
     if (booster_) XGBoosterFree(as_booster(booster_));
     booster_ = std::exchange(other.booster_, nullptr);
+    forest_ = std::move(other.forest_);
     feature_names_ = std::move(other.feature_names_);
     path_ = std::move(other.path_);
   }
@@ -203,6 +380,14 @@ std::vector<double> GraspQualityModel::predict_batch(const std::vector<float>& r
 
 std::vector<double> GraspQualityModel::predict_batch(const float* row_major,
                                                      std::size_t rows) const {
+  if (!forest_) throw InputError("GraspQualityModel: used after being moved from");
+  std::vector<double> out(rows);
+  forest_->predict(row_major, rows, out.data());
+  return out;
+}
+
+std::vector<double> GraspQualityModel::predict_batch_xgboost(const float* row_major,
+                                                             std::size_t rows) const {
   if (!booster_) throw InputError("GraspQualityModel: used after being moved from");
   if (rows == 0) return {};
   const std::string values = array_interface(row_major, rows, feature_names_.size());
@@ -218,21 +403,21 @@ std::vector<double> GraspQualityModel::predict_batch(const float* row_major,
 
 GraspQualityModel train_grasp_quality_model(const GraspDataset& all, const TrainOptions& options,
                                             const std::string& out_path) {
-  if (options.rounds < 1) throw InputError("train: rounds is " + std::to_string(options.rounds) +
-                                           ", expected at least 1");
+  if (options.rounds < 1)
+    throw InputError("train: rounds is " + std::to_string(options.rounds) +
+                     ", expected at least 1");
   if (options.max_depth < 1 || options.max_depth > 16)
     throw InputError("train: max_depth is " + std::to_string(options.max_depth) +
                      ", expected 1 to 16");
-  if (!(options.eta > 0.0 && options.eta <= 1.0))
-    throw InputError("train: eta must be in (0, 1]");
+  if (!(options.eta > 0.0 && options.eta <= 1.0)) throw InputError("train: eta must be in (0, 1]");
   if (!(options.subsample > 0.0 && options.subsample <= 1.0) ||
       !(options.colsample_bytree > 0.0 && options.colsample_bytree <= 1.0))
     throw InputError("train: subsample and colsample_bytree must be in (0, 1]");
   const GraspDataset data = filter_by_engine(all, options.engine);
   const std::size_t rows = data.rows(), cols = data.num_features();
   if (rows == 0)
-    throw InputError("train: no rows" +
-                     (options.engine.empty() ? std::string()
+    throw InputError("train: no rows" + (options.engine.empty()
+                                             ? std::string()
                                              : " labelled by engine '" + options.engine + "'"));
   if (cols == 0 || data.features.size() != rows * cols)
     throw InputError("train: the dataset's features are not rows x feature_names");
@@ -247,6 +432,7 @@ GraspQualityModel train_grasp_quality_model(const GraspDataset& all, const Train
                                    std::numeric_limits<float>::quiet_NaN(), &dtrain, 1),
         context);
   BoosterHandle b = nullptr;
+  std::string bytes;
   try {
     const std::vector<float> labels(data.labels.begin(), data.labels.end());
     check(XGDMatrixSetFloatInfo(dtrain, "label", labels.data(), rows), context);
@@ -278,7 +464,7 @@ GraspQualityModel train_grasp_quality_model(const GraspDataset& all, const Train
     check(XGBoosterSetAttr(b, kVersionAttr, std::to_string(kGraspQualityModelVersion).c_str()),
           context);
     check(XGBoosterSetAttr(b, kFeaturesAttr, Json(data.feature_names).dump().c_str()), context);
-    const std::string bytes = save_to_json(b, context);
+    bytes = save_to_json(b, context);
     std::ofstream out(out_path, std::ios::binary | std::ios::trunc);
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     out.close();
@@ -289,7 +475,14 @@ GraspQualityModel train_grasp_quality_model(const GraspDataset& all, const Train
     throw;
   }
   XGDMatrixFree(dtrain);
-  return GraspQualityModel(b, data.feature_names, out_path);
+  std::shared_ptr<const Forest> forest;
+  try {
+    forest = compile_forest(Json::parse(bytes), cols, out_path);
+  } catch (...) {
+    XGBoosterFree(b);
+    throw;
+  }
+  return GraspQualityModel(b, std::move(forest), data.feature_names, out_path);
 }
 
 }  // namespace nbvgrasp::grasp

@@ -98,7 +98,7 @@ std::string grasp_model_summary_markdown(const std::vector<grasp::ScorerMetrics>
 }
 
 void plot_reliability(const std::vector<grasp::ScorerMetrics>& scorers, const std::string& path) {
-  const int left = 70, top = 50, size = 420, legend_w = 150;
+  const int left = 70, top = 64, size = 420, legend_w = 150;
   cv::Mat img(top + size + 70, left + size + legend_w + 40, CV_8UC3, kWhite);
   put(img, "Reliability: observed success frequency vs predicted", {10, 28}, 0.6, kBlack);
   auto to_x = [&](double v) { return left + static_cast<int>(std::lround(v * size)); };

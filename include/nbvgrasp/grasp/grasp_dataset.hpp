@@ -17,13 +17,13 @@ inline constexpr int kGraspDatasetVersion = 1;
 /// NaN where the data file had null (a missing feature).
 struct GraspDataset {
   std::vector<std::string> feature_names;
-  std::vector<float> features;          ///< row-major, rows() * num_features() values
-  std::vector<int> labels;              ///< 1 = success, 0 = failure
-  std::vector<std::string> groups;      ///< scene id ("packed-2001")
-  std::vector<std::string> engines;     ///< physics engine that labelled the row ("ode")
-  std::vector<int> candidates;          ///< candidate index within its scene (detector order)
-  std::vector<double> analytic_quality; ///< the analytic detector's quality in [0, 1]
-  std::vector<std::string> outcomes;    ///< "success", "collision", "slipped", ...
+  std::vector<float> features;           ///< row-major, rows() * num_features() values
+  std::vector<int> labels;               ///< 1 = success, 0 = failure
+  std::vector<std::string> groups;       ///< scene id ("packed-2001")
+  std::vector<std::string> engines;      ///< physics engine that labelled the row ("ode")
+  std::vector<int> candidates;           ///< candidate index within its scene (detector order)
+  std::vector<double> analytic_quality;  ///< the analytic detector's quality in [0, 1]
+  std::vector<std::string> outcomes;     ///< "success", "collision", "slipped", ...
 
   std::size_t rows() const { return labels.size(); }
   std::size_t num_features() const { return feature_names.size(); }
