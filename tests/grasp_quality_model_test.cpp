@@ -28,12 +28,26 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
+fs::path process_dir() {
+  return fs::temp_directory_path() / ("nbvgrasp_gqm_test_" + std::to_string(getpid()));
+}
+
+// Removes this process's directories after each test.
+class RemoveTestDirs : public ::testing::EmptyTestEventListener {
+  void OnTestEnd(const ::testing::TestInfo&) override {
+    std::error_code ec;
+    fs::remove_all(process_dir(), ec);
+  }
+};
+const bool kRemoveTestDirsRegistered = [] {
+  ::testing::UnitTest::GetInstance()->listeners().Append(new RemoveTestDirs);
+  return true;
+}();
+
 // A fresh directory per test (ctest runs tests in parallel processes).
 fs::path test_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path dir = fs::temp_directory_path() /
-                       ("nbvgrasp_gqm_test_" + std::to_string(getpid())) /
-                       (std::string(info->test_suite_name()) + "_" + info->name());
+  const fs::path dir = process_dir() / (std::string(info->test_suite_name()) + "_" + info->name());
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

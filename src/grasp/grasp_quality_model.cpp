@@ -320,6 +320,9 @@ GraspQualityModel GraspQualityModel::load(const std::string& path) {
   std::shared_ptr<const Forest> forest;
   try {
     forest = compile_forest(model, names.size(), path);
+  } catch (const Json::exception& e) {
+    XGBoosterFree(b);
+    throw InputError(path + ": unexpected tree layout (corrupt model file: " + e.what() + ")");
   } catch (...) {
     XGBoosterFree(b);
     throw;
