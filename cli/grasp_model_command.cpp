@@ -97,8 +97,7 @@ void register_grasp_model_command(CLI::App& app, const GlobalOptions& global) {
   train
       ->add_option("--data", t->data,
                    "Grasp dataset directory (dataset.json + *.jsonl; repeatable)")
-      ->required()
-      ->check(CLI::ExistingDirectory);
+      ->required();
   train->add_option("--out", t->out, "Model file to write (XGBoost JSON)")->required();
   train->add_option("--engine", t->train.engine, "Train only on rows labelled by this engine");
   train->add_option("--seed", t->train.seed, "Random seed (row and feature subsampling)")
@@ -114,9 +113,7 @@ void register_grasp_model_command(CLI::App& app, const GlobalOptions& global) {
       "Score a grasp dataset with the model and the analytic quality; write metrics.json, "
       "summary.md, reliability.png");
   eval->add_option("--model", e->model, "Model file written by `grasp-model train`")->required();
-  eval->add_option("--data", e->data, "Grasp dataset directory (repeatable)")
-      ->required()
-      ->check(CLI::ExistingDirectory);
+  eval->add_option("--data", e->data, "Grasp dataset directory (repeatable)")->required();
   eval->add_option("--engine", e->engine, "Evaluate only rows labelled by this engine");
   eval->add_option("--out", e->out, "Report directory")->required();
   eval->callback([e, &global] { run_eval(*e, global); });
