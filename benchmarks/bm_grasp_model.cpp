@@ -73,6 +73,23 @@ BENCHMARK(BM_GraspQualityPredictBatch)
     ->Arg(3000)
     ->Unit(benchmark::kMillisecond);
 
+// XGBoost's own in-place prediction (nthread = 1) on the same rows: the reference.
+void BM_GraspQualityPredictXGBoost(benchmark::State& state) {
+  const std::size_t rows = static_cast<std::size_t>(state.range(0));
+  const grasp::GraspQualityModel& m = model();
+  const grasp::GraspDataset d = synthetic(rows, 2);
+  for (auto _ : state) {
+    std::vector<double> p = m.predict_batch_xgboost(d.features.data(), rows);
+    benchmark::DoNotOptimize(p.data());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * rows));
+}
+BENCHMARK(BM_GraspQualityPredictXGBoost)
+    ->Arg(500)
+    ->Arg(2000)
+    ->Arg(3000)
+    ->Unit(benchmark::kMillisecond);
+
 void BM_GraspQualityPredictOne(benchmark::State& state) {
   const grasp::GraspQualityModel& m = model();
   const grasp::GraspDataset d = synthetic(1, 3);
