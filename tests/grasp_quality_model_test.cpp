@@ -451,6 +451,10 @@ TEST(GraspQualityModel, LoadErrorsNameTheFile) {
   write_text(dir / "future.json", j.dump());
   expect_load_error((dir / "future.json").string(), "nbvgrasp_version");
   j = Json::parse(bytes);
+  j["learner"]["attributes"]["nbvgrasp_version"] = 1;
+  write_text(dir / "numeric_version.json", j.dump());
+  expect_load_error((dir / "numeric_version.json").string(), "attributes");
+  j = Json::parse(bytes);
   j["learner"]["attributes"]["nbvgrasp_feature_names"] = "[\"only_one\"]";
   write_text(dir / "few_names.json", j.dump());
   expect_load_error((dir / "few_names.json").string(), "features");

@@ -309,7 +309,13 @@ GraspQualityModel GraspQualityModel::load(const std::string& path) {
                      ": not valid JSON (corrupt or truncated grasp quality model; expected "
                      "XGBoost's JSON model written by `nbvgrasp grasp-model train`)");
   }
-  std::vector<std::string> names = read_attributes(model, path);
+  std::vector<std::string> names;
+  try {
+    names = read_attributes(model, path);
+  } catch (const Json::exception& e) {
+    throw InputError(path + ": nbvgrasp attributes of the wrong type (expected strings; " +
+                     e.what() + ")");
+  }
   BoosterHandle b = booster_from_json(bytes, path);
   bst_ulong num_features = 0;
   if (XGBoosterGetNumFeature(b, &num_features) != 0 || num_features > names.size()) {
