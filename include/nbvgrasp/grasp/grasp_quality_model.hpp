@@ -39,7 +39,7 @@ struct TrainOptions {
 /// Prediction runs on the calling thread only, so a trial stays single-threaded and its results
 /// deterministic. predict_batch evaluates the trees itself from a flat copy made at load (the
 /// same comparisons, missing-value directions and float sums as XGBoost, several rows per tree at
-/// once: about 3x faster than XGBoost's in-place prediction with nthread = 1, which
+/// once: about 2.5x faster than XGBoost's in-place prediction with nthread = 1, which
 /// predict_batch_xgboost runs as the reference). predict/predict_batch are safe from several
 /// threads; predict_batch_xgboost must be used by one thread per instance (copies are
 /// independent boosters).
