@@ -249,7 +249,8 @@ TEST(ReplayRecording, RecordedJointsFeedTheReachabilityCheck) {
   replay::SessionSetup setup =
       replay::setup_for(seq, config, "", std::nullopt, NBVGRASP_TEST_DATA_DIR);
   std::vector<planning::Joints> seen;
-  setup.reachability = [&seen](const planning::Joints& joints) -> replay::GraspReachability {
+  setup.reachability = [&seen](const planning::Joints& joints,
+                               const perception::TsdfVolume&) -> replay::GraspReachability {
     seen.push_back(joints);
     return [](const std::vector<grasp::Grasp>&) { return std::vector<grasp::Grasp>(); };
   };

@@ -49,7 +49,7 @@ planner:
   switch_margin: 1.0            # keep x_d unless the new argmax doubles its gain (0 = eq. 5 at every tick)
 
 grasp:
-  detector: antipodal
+  detector: learned             # learned (q = P(success), data/models) | antipodal (hand-set q) | vgn
   quality_threshold: 0.7        # Table 1: tau_q
   stability_window: 5           # Table 1: T
   stability_radius_voxels: 2.0

@@ -25,13 +25,15 @@ Registry& registry() {
 
 // Models shared by path: an experiment builds one detector per trial, the model file is read once.
 std::shared_ptr<const GraspQualityModel> cached_model(const std::string& path) {
+  // Never destroyed: XGBoost's own statics may be gone when this map's destructor would run at
+  // exit, and freeing a booster then aborts.
   static std::mutex mutex;
-  static std::map<std::string, std::shared_ptr<const GraspQualityModel>> models;
+  static auto* models = new std::map<std::string, std::shared_ptr<const GraspQualityModel>>();
   std::lock_guard<std::mutex> lock(mutex);
-  auto it = models.find(path);
-  if (it != models.end()) return it->second;
+  auto it = models->find(path);
+  if (it != models->end()) return it->second;
   auto model = std::make_shared<const GraspQualityModel>(GraspQualityModel::load(path));
-  models[path] = model;
+  (*models)[path] = model;
   return model;
 }
 
@@ -50,14 +52,15 @@ void register_builtin_grasp_detectors() {
                           [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
                             return std::make_unique<AntipodalDetector>(config);
                           });
-  register_grasp_detector("learned", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
-    LearnedDetectorOptions options;
-    options.sampler.friction_coefficient = config.friction_coefficient;
-    const std::string path = config.quality_model.empty()
-                                 ? default_data_dir() + "/models/grasp_quality_ode.json"
-                                 : config.quality_model;
-    return std::make_unique<LearnedDetector>(options, cached_model(path));
-  });
+  register_grasp_detector(
+      "learned", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
+        LearnedDetectorOptions options;
+        options.sampler.friction_coefficient = config.friction_coefficient;
+        const std::string path = config.quality_model.empty()
+                                     ? default_data_dir() + "/models/grasp_quality_ode.json"
+                                     : config.quality_model;
+        return std::make_unique<LearnedDetector>(options, cached_model(path));
+      });
   // Only a build with LibTorch can run VGN; elsewhere asking for it explains why it is missing.
   if (vgn_available())
     register_grasp_detector("vgn", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {

@@ -191,9 +191,10 @@ class TrialRunner {
       TickRecord& record = begin_tick(std::move(pending), t_start);
       pending = TickRecord();
       const robot::Joints q_tick = backend_->joint_positions();
-      const TickResult tick = planner_.tick(
-          record.T_world_camera,
-          [this, &q_tick](const std::vector<grasp::Grasp>& v) { return reachability_(q_tick, v); });
+      const TickResult tick =
+          planner_.tick(record.T_world_camera, [this, &q_tick](const std::vector<grasp::Grasp>& v) {
+            return reachability_(q_tick, v, &planner_.tsdf());
+          });
       result_.compute_time += (tick.grasp_ms + tick.policy_ms) / 1000.0;
       copy_tick(tick, &record);
       result_.views = record.view;

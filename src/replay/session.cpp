@@ -74,7 +74,8 @@ StepResult Session::process(const LoadedFrame& frame, bool tick) {
   step.T_base_camera = frame.observation.T_world_camera;
   if (!tick) return step;
   GraspReachability reachable;
-  if (setup_.reachability && frame.joints) reachable = setup_.reachability(*frame.joints);
+  if (setup_.reachability && frame.joints)
+    reachable = setup_.reachability(*frame.joints, pipeline_.tsdf());
   step.tick = pipeline_.tick(frame.observation.T_world_camera, reachable);
   tick_poses_.push_back(frame.observation.T_world_camera);
   last_decision_ = step.tick->decision;
@@ -229,9 +230,11 @@ SessionSetup setup_for(const Sequence& sequence, Config config, const std::strin
     auto panda = std::make_shared<const robot::PandaModel>(
         robot::load_robot_description(data_dir + "/robots/panda.yaml"));
     auto check = std::make_shared<const loop::ArmGraspReachability>(*panda, config.execution);
-    s.reachability = [panda, check](const planning::Joints& q) -> GraspReachability {
-      return
-          [panda, check, q](const std::vector<grasp::Grasp>& valid) { return (*check)(q, valid); };
+    s.reachability = [panda, check](const planning::Joints& q,
+                                    const perception::TsdfVolume& map) -> GraspReachability {
+      return [panda, check, q, &map](const std::vector<grasp::Grasp>& valid) {
+        return (*check)(q, valid, &map);
+      };
     };
   }
   s.config = std::move(config);

@@ -69,9 +69,9 @@ struct PlannerConfig {
 };
 
 struct GraspConfig {
-  std::string detector = "antipodal";
-  double quality_threshold = 0.7;  ///< tau_q, paper Table 1
-  int stability_window = 5;        ///< T, paper Table 1
+  std::string detector = "learned";  ///< learned | antipodal | vgn (docs/GRASPING.md)
+  double quality_threshold = 0.7;    ///< tau_q, paper Table 1
+  int stability_window = 5;          ///< T, paper Table 1
   double stability_radius_voxels = 2.0;
   bool stability_consecutive = true;  ///< the T supporting views must be consecutive
   /// position: the same grasp within the radius in T ticks; quality: active_grasp's rule (the best

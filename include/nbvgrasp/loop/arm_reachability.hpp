@@ -1,9 +1,11 @@
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/grasp/grasp.hpp"
+#include "nbvgrasp/perception/tsdf_volume.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::loop {
@@ -12,7 +14,10 @@ namespace nbvgrasp::loop {
 /// try them: IK of the transit end above the pregrasp, the pregrasp and the grasp (either of the
 /// hand's two symmetric orientations), and every arm segment at the pregrasp and grasp
 /// configurations, thickened by the largest link radius, at least 5 mm above the table (the grasp
-/// detector models the hand only; a low side grasp puts the wrist into the table). At most
+/// detector models the hand only; a low side grasp puts the wrist into the table). With the map,
+/// the arm's link capsules (links 2-7) at the pregrasp, at the grasp and along the descent from the
+/// transit height must also keep `map_margin` away from observed occupied space: the executor's
+/// descent and approach hit neighbours with the elbow and wrist, which no hand check sees. At most
 /// kMaxChecks grasps are tried, best first. The simulated trial and the replay of its recording use
 /// the same check, so that both keep the same grasps.
 class ArmGraspReachability {
@@ -22,15 +27,22 @@ class ArmGraspReachability {
   /// `model` is the planner's (believed) arm; it must outlive this object.
   ArmGraspReachability(const robot::PandaModel& model, const ExecutionConfig& execution);
 
-  /// The reachable grasps of `valid` (best first), from configuration `q`.
+  static constexpr double kMapMargin = 0.01;
+
+  /// The reachable grasps of `valid` (best first), from configuration `q`; `map` (may be null) is
+  /// the planner's TSDF.
   std::vector<grasp::Grasp> operator()(const robot::Joints& q,
-                                       const std::vector<grasp::Grasp>& valid) const;
+                                       const std::vector<grasp::Grasp>& valid,
+                                       const perception::TsdfVolume* map = nullptr) const;
   bool arm_clears_table(const robot::Joints& q) const;
+  /// No link capsule (2-7) within its radius + kMapMargin of an observed occupied voxel.
+  bool arm_clears_map(const robot::Joints& q, const perception::TsdfVolume& map) const;
 
  private:
   const robot::PandaModel& model_;
   ExecutionConfig execution_;
   double link_radius_ = 0.0;
+  std::array<double, 8> radius_of_link_{};  ///< index = link number
 };
 
 }  // namespace nbvgrasp::loop

@@ -27,7 +27,8 @@ struct SessionSetup {
   bool timing = false;  ///< add wall-clock ms to every line (then not deterministic)
   /// The arm's grasp reachability check at recorded joints (frames with `q`); null = every eq.
   /// 6-valid grasp counts (frames without joints too).
-  std::function<GraspReachability(const planning::Joints& q)> reachability;
+  std::function<GraspReachability(const planning::Joints& q, const perception::TsdfVolume& map)>
+      reachability;
 };
 
 /// What one processed frame gave.
