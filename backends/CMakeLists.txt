@@ -1,4 +1,4 @@
-# Physics engines behind sim::PhysicsBackend, one folder each; engine headers stay inside them.
+# Physics engines behind sim::PhysicsBackend (src/physics), one folder each; engine headers stay inside them.
 add_subdirectory(ode)
 add_subdirectory(simbody)
 
@@ -6,5 +6,5 @@ add_subdirectory(simbody)
 nbvgrasp_add_module(backends
   SOURCES
     register_backends.cpp
-  DEPS nbvgrasp_sim
+  DEPS nbvgrasp_physics
   PRIVATE_DEPS nbvgrasp_backend_ode nbvgrasp_backend_simbody)

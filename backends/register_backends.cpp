@@ -4,7 +4,7 @@
 
 #include "nbvgrasp/backends/ode_backend.hpp"
 #include "nbvgrasp/backends/simbody_backend.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 
 namespace nbvgrasp::backends {
 

@@ -14,7 +14,7 @@ add_executable(nbvgrasp
   trial_command.cpp
   objects_command.cpp)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_core nbvgrasp_eval CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_link_libraries(nbvgrasp PRIVATE nbvgrasp_sim nbvgrasp_loop nbvgrasp_experiment)
+target_link_libraries(nbvgrasp PRIVATE nbvgrasp_sim nbvgrasp_physics nbvgrasp_records nbvgrasp_loop nbvgrasp_experiment)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_calib nbvgrasp_robot)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_backends)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_replay)

@@ -18,10 +18,10 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/backend_comparison.hpp"
-#include "nbvgrasp/sim/oracle_grasps.hpp"
+#include "nbvgrasp/experiment/backend_comparison.hpp"
+#include "nbvgrasp/experiment/oracle_grasps.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "nbvgrasp/sim/scene_generator.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
 
 namespace nbvgrasp::cli {
 namespace {

@@ -2,7 +2,7 @@
 #include <memory>
 
 #include "commands.hpp"
-#include "nbvgrasp/sim/report.hpp"
+#include "nbvgrasp/records/report.hpp"
 
 namespace nbvgrasp::cli {
 namespace {
@@ -13,14 +13,14 @@ struct ReportCliOptions {
 };
 
 void run_report_command(const ReportCliOptions& o, const GlobalOptions& g) {
-  const sim::Report report = sim::build_report(o.files);
+  const records::Report report = records::build_report(o.files);
   for (const auto& w : report.warnings) std::cerr << "warning: " << w << "\n";
   if (g.json)
-    std::cout << sim::report_json(report) << "\n";
+    std::cout << records::report_json(report) << "\n";
   else
-    std::cout << sim::report_markdown(report);
+    std::cout << records::report_markdown(report);
   if (!o.out.empty()) {
-    const auto files = sim::write_report(report, o.out);
+    const auto files = records::write_report(report, o.out);
     if (!g.json)
       for (const auto& f : files) std::cerr << "wrote " << f << "\n";
   }

@@ -9,7 +9,7 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "nbvgrasp/sim/scene_generator.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
 
 namespace nbvgrasp::cli {
 namespace {

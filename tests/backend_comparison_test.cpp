@@ -13,7 +13,7 @@
 
 #include "cli_runner.hpp"
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/sim/backend_comparison.hpp"
+#include "nbvgrasp/experiment/backend_comparison.hpp"
 
 namespace nbvgrasp {
 namespace {

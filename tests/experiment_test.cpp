@@ -28,14 +28,15 @@
 #include "nbvgrasp/experiment/experiment.hpp"
 #include "nbvgrasp/loop/trial.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
-#include "nbvgrasp/sim/report.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/records/report.hpp"
 
 namespace nbvgrasp::experiment {
 namespace {
 
 using namespace ::nbvgrasp::sim;
 using namespace ::nbvgrasp::loop;
+using namespace ::nbvgrasp::records;
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;

@@ -19,8 +19,8 @@
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/grasp_executor.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 #include "physics_test_util.hpp"
 

@@ -28,7 +28,7 @@
 #include "nbvgrasp/core/triangle_mesh.hpp"
 #include "nbvgrasp/eval/mesh_preparation.hpp"
 #include "nbvgrasp/perception/detector.hpp"
-#include "nbvgrasp/sim/report.hpp"
+#include "nbvgrasp/records/report.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp {
@@ -517,7 +517,7 @@ TEST(ReportLoader, RejectsNonStringOptionalFieldsNamingTheLine) {
        {"experiment", "key", "backend", "outcome_type", "message", "scene"}) {
     const std::string path = write_file(
         "typed.jsonl", record(R"("key": "k0", )") + "\n" + record("\"" + field + "\": 7, ") + "\n");
-    expect_rejected([&] { sim::build_report({path}); },
+    expect_rejected([&] { records::build_report({path}); },
                     {"typed.jsonl:2", field, "expected a string"});
   }
 }
@@ -526,20 +526,20 @@ TEST(ReportLoader, RejectsDeepNestingAndNamesTheLine) {
   const std::string deep = R"({"policy": "random", "outcome": "error", "sweep": {"a": )" +
                            std::string(5000, '[') + std::string(5000, ']') + "}}";
   const std::string path = write_file("deep.jsonl", deep + "\n" + kRecord + "\n");
-  expect_rejected([&] { sim::build_report({path}); }, {"deep.jsonl:1", "nested deeper"});
+  expect_rejected([&] { records::build_report({path}); }, {"deep.jsonl:1", "nested deeper"});
 }
 
 TEST(ReportLoader, TornLastLineIsSkippedAndAnInvalidMiddleLineNamed) {
   const std::string torn = write_file("torn.jsonl", kRecord + "\n" + kRecord.substr(0, 20));
-  const sim::Report r = sim::build_report({torn});
+  const records::Report r = records::build_report({torn});
   EXPECT_EQ(r.records, 1u);
   ASSERT_EQ(r.warnings.size(), 1u);
   const std::string bad = write_file("bad.jsonl", kRecord.substr(0, 20) + "\n" + kRecord + "\n");
-  expect_rejected([&] { sim::build_report({bad}); }, {"bad.jsonl:1"});
+  expect_rejected([&] { records::build_report({bad}); }, {"bad.jsonl:1"});
   const std::string missing =
       write_file("missing.jsonl", R"({"policy": "random", "outcome": "success"})"
                                   "\n");
-  expect_rejected([&] { sim::build_report({missing}); }, {"missing.jsonl:1", "views"});
+  expect_rejected([&] { records::build_report({missing}); }, {"missing.jsonl:1", "views"});
 }
 
 }  // namespace

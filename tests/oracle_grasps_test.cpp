@@ -7,8 +7,8 @@
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/backend_comparison.hpp"
-#include "nbvgrasp/sim/oracle_grasps.hpp"
+#include "nbvgrasp/experiment/backend_comparison.hpp"
+#include "nbvgrasp/experiment/oracle_grasps.hpp"
 #include "physics_test_util.hpp"
 
 namespace nbvgrasp {

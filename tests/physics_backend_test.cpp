@@ -11,10 +11,10 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/robot/cartesian_controller.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/grasp_executor.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "nbvgrasp/sim/scene_generator.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
 #include "physics_test_util.hpp"
 
 namespace nbvgrasp {

@@ -20,7 +20,7 @@
 #include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/replay/session.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::loop {

@@ -4,5 +4,5 @@ nbvgrasp_add_module(backend_ode
     ode_backend.cpp
     pad_contacts.cpp
     table_contacts.cpp
-  DEPS nbvgrasp_sim nbvgrasp_robot
+  DEPS nbvgrasp_physics
   PRIVATE_DEPS PkgConfig::ODE)

@@ -3,6 +3,6 @@
 nbvgrasp_add_module(backend_simbody
   SOURCES
     simbody_backend.cpp
-  DEPS nbvgrasp_sim nbvgrasp_robot
+  DEPS nbvgrasp_physics
   PRIVATE_DEPS ${Simbody_LIBRARIES})
 target_include_directories(nbvgrasp_backend_simbody SYSTEM PRIVATE ${Simbody_INCLUDE_DIR})

@@ -1,7 +1,10 @@
-# Experiments: specs, sweeps, sharding, worker processes and the runner of many trials.
+# Experiments: specs, sweeps, sharding, worker processes and the runner of many trials; the engine
+# comparison (the same grasps on every engine) and the ground-truth oracle grasps it uses.
 nbvgrasp_add_module(experiment
   SOURCES
+    backend_comparison.cpp
     experiment.cpp
+    oracle_grasps.cpp
     worker_processes.cpp
-  DEPS nbvgrasp_loop nbvgrasp_sim
+  DEPS nbvgrasp_loop
   PRIVATE_DEPS TBB::tbb nlohmann_json::nlohmann_json ${NBVGRASP_YAML_TARGET})

@@ -33,8 +33,8 @@
 #include "nbvgrasp/perception/detector.hpp"
 #include "nbvgrasp/planning/policy.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
-#include "nbvgrasp/sim/scene_generator.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
 #include "worker_processes.hpp"
 
 namespace nbvgrasp::experiment {
@@ -42,14 +42,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using loop::run_trial;
-using loop::trial_result_to_json;
 using loop::TrialOptions;
 using loop::TrialResult;
 using sim::backend_names;
 using sim::load_scene;
 using sim::PhysicsBackend;
-using sim::read_results_file;
-using sim::ResultsFile;
+using records::read_results_file;
+using records::ResultsFile;
 using sim::SceneGenerator;
 using sim::SceneGeneratorOptions;
 
@@ -387,44 +386,17 @@ void write_all(int fd, const std::string& data, const std::string& path) {
   }
 }
 
-std::string dump(const nlohmann::ordered_json& j) {
-  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-}
-
-nlohmann::ordered_json record_head(const ExperimentSpec& spec, const TrialSpec& t) {
-  nlohmann::ordered_json rec;
-  rec["experiment"] = spec.name;
-  rec["key"] = t.key;
-  nlohmann::ordered_json sweep = nlohmann::ordered_json::object();
-  for (const auto& [k, v] : t.sweep) sweep[k] = v;
-  rec["sweep"] = sweep;
-  return rec;
-}
-
-std::string trial_record(const ExperimentSpec& spec, const TrialSpec& t,
-                         const std::string& trial_json) {
-  nlohmann::ordered_json rec = record_head(spec, t);
-  const nlohmann::ordered_json body = nlohmann::ordered_json::parse(trial_json);
-  for (auto it = body.begin(); it != body.end(); ++it) rec[it.key()] = it.value();
-  return dump(rec);
-}
-
-// A trial that threw instead of returning a record: kept, so that the failure is visible in the
-// report and a rerun does not retry it silently (delete the line to retry).
-std::string error_record(const ExperimentSpec& spec, const TrialSpec& t,
-                         const std::string& scene_name, const std::string& message) {
-  nlohmann::ordered_json rec = record_head(spec, t);
-  rec["scene"] = scene_name;
-  rec["seed"] = t.seed;
-  rec["backend"] = t.config.physics.backend;
-  rec["policy"] = t.policy;
-  rec["outcome"] = "error";
-  rec["outcome_type"] = "error";
-  rec["message"] = message;
-  rec["views"] = 0;
-  rec["config"] = to_yaml(t.config);
-  rec["timing"] = nlohmann::ordered_json::object();
-  return dump(rec);
+// The record of a trial that threw instead of returning one.
+std::string error_line(const ExperimentSpec& spec, const TrialSpec& t, const std::string& scene_name,
+                       const std::string& message) {
+  records::ErrorRecord e;
+  e.scene = scene_name;
+  e.seed = t.seed;
+  e.backend = t.config.physics.backend;
+  e.policy = t.policy;
+  e.message = message;
+  e.config_yaml = to_yaml(t.config);
+  return records::dump_record(records::error_record(spec.name, t.key, t.sweep, e));
 }
 
 // Output files of this experiment in `dir` whose finished keys count: <name>.jsonl and every shard
@@ -812,9 +784,11 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
       if (options.after_settle)
         topt.after_settle = [&options, &t](PhysicsBackend& b) { options.after_settle(t.key, b); };
       const TrialResult r = run_trial(scene, catalog, robot, t.config, topt);
-      return {trial_record(spec, t, trial_result_to_json(r)), to_string(r.outcome)};
+      return {records::dump_record(
+                  records::experiment_record(spec.name, t.key, t.sweep, records::trial_result_json(r))),
+              to_string(r.outcome)};
     } catch (const std::exception& e) {
-      return {error_record(spec, t, scene_name, e.what()), "error"};
+      return {error_line(spec, t, scene_name, e.what()), "error"};
     }
   };
   auto record = [&](const TrialSpec& t, const std::string& line, const std::string& outcome) {
@@ -868,7 +842,7 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
         },
         [&](std::size_t i, const std::string& why) {
           const TrialSpec& t = *pending[i];
-          record(t, error_record(spec, t, ex.scenes[t.scene].id, why), "error");
+          record(t, error_line(spec, t, ex.scenes[t.scene].id, why), "error");
         });
   }
   if (!write_error.empty()) throw InputError(write_error);

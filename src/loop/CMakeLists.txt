@@ -5,7 +5,6 @@ nbvgrasp_add_module(loop
     active_grasp_planner.cpp
     arm_reachability.cpp
     trial.cpp
-    trial_record.cpp
     view_motion.cpp
-  DEPS nbvgrasp_core nbvgrasp_robot nbvgrasp_perception nbvgrasp_planning nbvgrasp_grasp nbvgrasp_eval nbvgrasp_sim nbvgrasp_replay_io
+  DEPS nbvgrasp_physics nbvgrasp_records nbvgrasp_sim nbvgrasp_robot nbvgrasp_planning nbvgrasp_grasp nbvgrasp_eval nbvgrasp_replay_io
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

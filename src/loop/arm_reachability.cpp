@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-#include "nbvgrasp/sim/grasp_executor.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
 
 namespace nbvgrasp::loop {
 

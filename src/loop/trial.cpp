@@ -21,25 +21,12 @@
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/depth_noise.hpp"
 #include "nbvgrasp/sim/image_io.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
-#include "nbvgrasp/sim/scene_generator.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
 
 namespace nbvgrasp::loop {
-
-const char* to_string(TrialOutcome outcome) {
-  switch (outcome) {
-    case TrialOutcome::kSuccess:
-      return "success";
-    case TrialOutcome::kAbort:
-      return "abort";
-    case TrialOutcome::kGraspFailure:
-      return "grasp-failure";
-    case TrialOutcome::kPhysicsError:
-      return "physics-error";
-  }
-  return "unknown";
-}
 
 namespace {
 

@@ -20,7 +20,7 @@ target_link_libraries(nbvgrasp_fuzz_perception PUBLIC nbvgrasp_core
                       PRIVATE opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 # The report and its JSONL reader (results_file.cpp), without the experiment runner.
-add_library(nbvgrasp_fuzz_report STATIC ${NBVGRASP_SRC}/sim/report.cpp ${NBVGRASP_SRC}/sim/results_file.cpp)
+add_library(nbvgrasp_fuzz_report STATIC ${NBVGRASP_SRC}/records/report.cpp ${NBVGRASP_SRC}/records/results_file.cpp)
 target_link_libraries(nbvgrasp_fuzz_report PUBLIC nbvgrasp_core
                       PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc
                               opencv_imgcodecs)

@@ -6,13 +6,13 @@
 
 #include "fuzz_util.hpp"
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/sim/report.hpp"
+#include "nbvgrasp/records/report.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace nbvgrasp;
   const std::string path = fuzz::write_input("results.jsonl", data, size);
   try {
-    const sim::Report report = sim::build_report({path});
+    const records::Report report = records::build_report({path});
     std::size_t trials = 0;
     for (const auto& g : report.groups) {
       fuzz::require(g.success + g.abort + g.grasp_failure + g.physics_error + g.error == g.trials,
@@ -20,10 +20,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       trials += g.trials;
     }
     fuzz::require(trials == report.records, "every record is in one group");
-    (void)sim::report_markdown(report);
-    (void)sim::report_csv(report);
-    (void)sim::report_json(report);
-    (void)sim::write_report(report, fuzz::scratch_dir() + "/report");
+    (void)records::report_markdown(report);
+    (void)records::report_csv(report);
+    (void)records::report_json(report);
+    (void)records::write_report(report, fuzz::scratch_dir() + "/report");
   } catch (const Error&) {
   }
   return 0;

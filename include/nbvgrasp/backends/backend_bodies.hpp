@@ -6,7 +6,7 @@
 
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 
 namespace nbvgrasp::backends {
 

@@ -2,7 +2,7 @@
 
 #include <memory>
 
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 
 namespace nbvgrasp::backends {
 

@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "nbvgrasp/core/triangle_mesh.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 
 namespace nbvgrasp::backends {
 

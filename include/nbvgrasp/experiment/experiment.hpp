@@ -11,7 +11,7 @@
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/geometry.hpp"
-#include "nbvgrasp/sim/results_file.hpp"
+#include "nbvgrasp/records/results_file.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp {

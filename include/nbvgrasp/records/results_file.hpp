@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::records {
 
 /// Result of reading a JSONL results file.
 struct ResultsFile {
@@ -18,4 +18,4 @@ struct ResultsFile {
 /// an invalid line before the last throws InputError "<file>:<line>: ...". A missing file is empty.
 ResultsFile read_results_file(const std::string& path);
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::records

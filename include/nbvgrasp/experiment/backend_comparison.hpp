@@ -15,7 +15,7 @@
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/geometry.hpp"
 #include "nbvgrasp/grasp/grasp.hpp"
-#include "nbvgrasp/sim/grasp_executor.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp {

@@ -1,4 +1,4 @@
-#include "nbvgrasp/sim/scene_generator.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
 
 #include <algorithm>
 #include <array>
@@ -9,7 +9,7 @@
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/eval/visibility.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 
 namespace nbvgrasp::sim {
 namespace {

@@ -1,9 +1,20 @@
-#include <nlohmann/json.hpp>
+#include "nbvgrasp/records/trial_record.hpp"
 
-#include "nbvgrasp/loop/trial.hpp"
+namespace nbvgrasp::records {
 
-namespace nbvgrasp::loop {
-namespace {
+const char* to_string(TrialOutcome outcome) {
+  switch (outcome) {
+    case TrialOutcome::kSuccess:
+      return "success";
+    case TrialOutcome::kAbort:
+      return "abort";
+    case TrialOutcome::kGraspFailure:
+      return "grasp-failure";
+    case TrialOutcome::kPhysicsError:
+      return "physics-error";
+  }
+  return "unknown";
+}
 
 nlohmann::json pose_json(const Pose& T) {
   const Eigen::Vector4d q = quat_xyzw(T);
@@ -18,9 +29,7 @@ nlohmann::json box_json(const VoxelBox& b) {
           {"voxels", b.count()}};
 }
 
-}  // namespace
-
-std::string trial_result_to_json(const TrialResult& r) {
+nlohmann::ordered_json trial_result_json(const TrialResult& r) {
   nlohmann::ordered_json j;
   j["scene"] = r.scene;
   j["target"] = {{"class", r.target_class}, {"id", r.target_id}};
@@ -41,7 +50,8 @@ std::string trial_result_to_json(const TrialResult& r) {
     j["grasp"] = {
         {"pose", pose_json(r.grasp_pose)}, {"width", r.grasp_width}, {"quality", r.grasp_quality}};
     if (r.grasp_outcome)
-      j["grasp_outcome"] = nlohmann::json::parse(sim::grasp_outcome_to_json(*r.grasp_outcome));
+      // A nlohmann::json (sorted keys) inside the ordered record, as the schema has it.
+      j["grasp_outcome"] = nlohmann::json(grasp_outcome_json(*r.grasp_outcome));
   } else {
     j["grasp"] = nullptr;
   }
@@ -101,7 +111,53 @@ std::string trial_result_to_json(const TrialResult& r) {
                         {"planner_ms", v.integrate_ms + v.grasp_ms + v.policy_ms}});
   timing["views"] = per_view;
   j["timing"] = timing;
-  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  return j;
 }
 
-}  // namespace nbvgrasp::loop
+std::string trial_result_to_json(const TrialResult& r) { return dump_record(trial_result_json(r)); }
+
+std::string dump_record(const nlohmann::ordered_json& record) {
+  return record.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+namespace {
+
+nlohmann::ordered_json record_head(const std::string& experiment, const std::string& key,
+                                   const std::vector<std::pair<std::string, std::string>>& sweep) {
+  nlohmann::ordered_json rec;
+  rec["experiment"] = experiment;
+  rec["key"] = key;
+  nlohmann::ordered_json sweep_json = nlohmann::ordered_json::object();
+  for (const auto& [k, v] : sweep) sweep_json[k] = v;
+  rec["sweep"] = sweep_json;
+  return rec;
+}
+
+}  // namespace
+
+nlohmann::ordered_json experiment_record(const std::string& experiment, const std::string& key,
+                                         const std::vector<std::pair<std::string, std::string>>& sweep,
+                                         const nlohmann::ordered_json& trial) {
+  nlohmann::ordered_json rec = record_head(experiment, key, sweep);
+  for (auto it = trial.begin(); it != trial.end(); ++it) rec[it.key()] = it.value();
+  return rec;
+}
+
+nlohmann::ordered_json error_record(const std::string& experiment, const std::string& key,
+                                    const std::vector<std::pair<std::string, std::string>>& sweep,
+                                    const ErrorRecord& error) {
+  nlohmann::ordered_json rec = record_head(experiment, key, sweep);
+  rec["scene"] = error.scene;
+  rec["seed"] = error.seed;
+  rec["backend"] = error.backend;
+  rec["policy"] = error.policy;
+  rec["outcome"] = "error";
+  rec["outcome_type"] = "error";
+  rec["message"] = error.message;
+  rec["views"] = 0;
+  rec["config"] = error.config_yaml;
+  rec["timing"] = nlohmann::ordered_json::object();
+  return rec;
+}
+
+}  // namespace nbvgrasp::records

@@ -1,4 +1,4 @@
-#include "nbvgrasp/sim/backend_comparison.hpp"
+#include "nbvgrasp/experiment/backend_comparison.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -16,7 +16,7 @@
 #include "nbvgrasp/grasp/grasp_filter.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 

@@ -1,4 +1,4 @@
-#include "nbvgrasp/sim/oracle_grasps.hpp"
+#include "nbvgrasp/experiment/oracle_grasps.hpp"
 
 #include <algorithm>
 #include <array>

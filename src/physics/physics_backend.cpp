@@ -1,4 +1,4 @@
-#include "nbvgrasp/sim/physics_backend.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 
 #include <algorithm>
 #include <map>

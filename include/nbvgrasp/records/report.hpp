@@ -6,7 +6,7 @@
 #include <utility>
 #include <vector>
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::records {
 
 /// Mean and sample standard deviation (n - 1; 0 for fewer than two values).
 struct MeanStd {
@@ -85,4 +85,4 @@ std::string report_json(const Report& report);
 /// written.
 std::vector<std::string> write_report(const Report& report, const std::string& dir);
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::records

@@ -1,4 +1,4 @@
-#include "nbvgrasp/sim/report.hpp"
+#include "nbvgrasp/records/report.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -16,9 +16,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/sim/results_file.hpp"
+#include "nbvgrasp/records/results_file.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::records {
 namespace {
 
 namespace fs = std::filesystem;
@@ -712,4 +712,4 @@ std::vector<std::string> write_report(const Report& report, const std::string& d
   return files;
 }
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::records

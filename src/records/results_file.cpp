@@ -1,6 +1,6 @@
 // The JSONL results reader shared by `experiment` (resume) and `report`. Kept apart from the
 // experiment runner so that the report (and its fuzz target) do not link the simulator.
-#include "nbvgrasp/sim/results_file.hpp"
+#include "nbvgrasp/records/results_file.hpp"
 
 #include <fstream>
 #include <sstream>
@@ -9,7 +9,7 @@
 
 #include "nbvgrasp/core/errors.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::records {
 
 ResultsFile read_results_file(const std::string& path) {
   ResultsFile out;
@@ -53,4 +53,4 @@ ResultsFile read_results_file(const std::string& path) {
   return out;
 }
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::records
