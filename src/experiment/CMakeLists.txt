@@ -3,8 +3,13 @@
 nbvgrasp_add_module(experiment
   SOURCES
     backend_comparison.cpp
-    experiment.cpp
+    expansion.cpp
     oracle_grasps.cpp
+    output_files.cpp
+    runner.cpp
+    scene_provider.cpp
+    shard.cpp
+    spec_parser.cpp
     worker_processes.cpp
   DEPS nbvgrasp_loop
   PRIVATE_DEPS TBB::tbb nlohmann_json::nlohmann_json ${NBVGRASP_YAML_TARGET})

@@ -143,6 +143,16 @@ nlohmann::ordered_json experiment_record(const std::string& experiment, const st
   return rec;
 }
 
+std::optional<std::string> experiment_record_key(const std::string& line,
+                                                 const std::string& experiment) {
+  const auto j = nlohmann::json::parse(line);
+  const auto it = j.find("key");
+  if (it == j.end() || !it->is_string() || !j.contains("experiment") ||
+      !j["experiment"].is_string() || j["experiment"].get<std::string>() != experiment)
+    return std::nullopt;
+  return it->get<std::string>();
+}
+
 nlohmann::ordered_json error_record(const std::string& experiment, const std::string& key,
                                     const std::vector<std::pair<std::string, std::string>>& sweep,
                                     const ErrorRecord& error) {

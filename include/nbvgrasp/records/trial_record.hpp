@@ -130,6 +130,11 @@ nlohmann::ordered_json error_record(const std::string& experiment, const std::st
                                     const std::vector<std::pair<std::string, std::string>>& sweep,
                                     const ErrorRecord& error);
 
+/// The trial key of a results-file line (a JSON object) written by experiment `experiment`;
+/// nullopt when the line has no string "key" or names no or another experiment (resume).
+std::optional<std::string> experiment_record_key(const std::string& line,
+                                                 const std::string& experiment);
+
 /// A record as one line: the project's dump (invalid UTF-8 replaced, no newline).
 std::string dump_record(const nlohmann::ordered_json& record);
 
