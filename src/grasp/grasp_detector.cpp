@@ -1,22 +1,15 @@
 #include "nbvgrasp/grasp/grasp_detector.hpp"
 
-#include <map>
-#include <mutex>
-
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/registry.hpp"
 #include "nbvgrasp/grasp/antipodal_detector.hpp"
 #include "nbvgrasp/grasp/vgn_detector.hpp"
 
 namespace nbvgrasp::grasp {
 namespace {
 
-struct Registry {
-  std::mutex mutex;
-  std::map<std::string, GraspDetectorFactory> factories;
-};
-
-Registry& registry() {
-  static Registry r;  // constructed on first use, not a static initialiser that registers anything
+Registry<GraspDetectorFactory>& registry() {
+  static Registry<GraspDetectorFactory> r;  // constructed on first use, registers nothing itself
   return r;
 }
 
@@ -25,9 +18,7 @@ Registry& registry() {
 void register_grasp_detector(const std::string& name, GraspDetectorFactory factory) {
   if (name.empty()) throw InputError("register_grasp_detector: the name must not be empty");
   if (!factory) throw InputError("register_grasp_detector: no factory given for '" + name + "'");
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  r.factories[name] = std::move(factory);
+  registry().add(name, std::move(factory));
 }
 
 void register_builtin_grasp_detectors() {
@@ -42,26 +33,13 @@ void register_builtin_grasp_detectors() {
     });
 }
 
-std::vector<std::string> grasp_detector_names() {
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  std::vector<std::string> names;
-  for (const auto& [name, factory] : r.factories) names.push_back(name);
-  return names;
-}
+std::vector<std::string> grasp_detector_names() { return registry().names(); }
 
 std::unique_ptr<GraspDetector> make_grasp_detector(const std::string& name,
                                                    const GraspConfig& config) {
-  GraspDetectorFactory factory;
-  {
-    Registry& r = registry();
-    std::lock_guard<std::mutex> lock(r.mutex);
-    auto it = r.factories.find(name);
-    if (it != r.factories.end()) factory = it->second;
-  }
+  const GraspDetectorFactory factory = registry().find(name);
   if (!factory) {
-    std::string known;
-    for (const auto& n : grasp_detector_names()) known += (known.empty() ? "" : ", ") + n;
+    std::string known = registry().joined_names();
     if (known.empty()) known = "none (call register_builtin_grasp_detectors() first)";
     std::string hint;
     if (name == "vgn" && !vgn_available())

@@ -6,8 +6,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <map>
-#include <mutex>
 #include <sstream>
 #include <string>
 
@@ -16,19 +14,15 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/registry.hpp"
 #include "nbvgrasp/core/rng.hpp"
 
 namespace nbvgrasp::perception {
 
 namespace {
 
-std::mutex& registry_mutex() {
-  static std::mutex m;
-  return m;
-}
-
-std::map<std::string, DetectorFactory>& registry() {
-  static std::map<std::string, DetectorFactory> r;
+Registry<DetectorFactory>& registry() {
+  static Registry<DetectorFactory> r;
   return r;
 }
 
@@ -287,8 +281,7 @@ std::vector<Detection> read_detections_file(const std::string& json_path, int wi
 }
 
 void register_detector(const std::string& name, DetectorFactory factory) {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  registry()[name] = std::move(factory);
+  registry().add(name, std::move(factory));
 }
 
 void register_builtin_detectors() {
@@ -303,28 +296,16 @@ void register_builtin_detectors() {
   });
 }
 
-std::vector<std::string> detector_names() {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  std::vector<std::string> names;
-  for (const auto& kv : registry()) names.push_back(kv.first);
-  return names;
-}
+std::vector<std::string> detector_names() { return registry().names(); }
 
 std::unique_ptr<Detector> make_detector(const std::string& name, const DetectorConfig& config,
                                         std::uint64_t seed) {
-  DetectorFactory factory;
-  {
-    std::lock_guard<std::mutex> lock(registry_mutex());
-    auto it = registry().find(name);
-    if (it != registry().end()) factory = it->second;
-  }
+  const DetectorFactory factory = registry().find(name);
   if (!factory) {
-    std::ostringstream known;
-    const std::vector<std::string> names = detector_names();
-    for (std::size_t i = 0; i < names.size(); ++i) known << (i ? ", " : "") << names[i];
+    const std::string known = registry().joined_names();
     throw NotFoundError(
         "unknown detector '" + name + "'; known detectors: " +
-        (names.empty() ? std::string("none (call register_builtin_detectors())") : known.str()));
+        (known.empty() ? std::string("none (call register_builtin_detectors())") : known));
   }
   return factory(config, seed);
 }

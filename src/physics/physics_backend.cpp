@@ -1,10 +1,9 @@
 #include "nbvgrasp/physics/physics_backend.hpp"
 
 #include <algorithm>
-#include <map>
-#include <mutex>
 
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/registry.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
@@ -23,13 +22,8 @@ void ObjectWrenches::add(int i, const Eigen::Vector3d& force, const Eigen::Vecto
 
 namespace {
 
-struct Registry {
-  std::mutex mutex;
-  std::map<std::string, BackendFactory> factories;
-};
-
-Registry& registry() {
-  static Registry r;
+Registry<BackendFactory>& registry() {
+  static Registry<BackendFactory> r;
   return r;
 }
 
@@ -80,33 +74,18 @@ std::vector<BodyHandle> touching(const std::vector<Contact>& contacts, BodyHandl
 
 void register_backend(const std::string& name, BackendFactory factory) {
   if (name.empty() || !factory) throw InputError("register_backend: empty name or factory");
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  r.factories[name] = std::move(factory);
+  registry().add(name, std::move(factory));
 }
 
-std::vector<std::string> backend_names() {
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  std::vector<std::string> names;
-  for (const auto& kv : r.factories) names.push_back(kv.first);
-  return names;
-}
+std::vector<std::string> backend_names() { return registry().names(); }
 
 std::unique_ptr<PhysicsBackend> make_backend(const std::string& name, const BackendSetup& setup) {
-  BackendFactory factory;
-  {
-    Registry& r = registry();
-    std::lock_guard<std::mutex> lock(r.mutex);
-    auto it = r.factories.find(name);
-    if (it == r.factories.end()) {
-      std::string known;
-      for (const auto& kv : r.factories) known += (known.empty() ? "" : ", ") + kv.first;
-      throw NotFoundError(
-          "unknown physics backend '" + name + "'; known backends: " +
-          (known.empty() ? "(none registered: call register_builtin_backends())" : known));
-    }
-    factory = it->second;
+  const BackendFactory factory = registry().find(name);
+  if (!factory) {
+    const std::string known = registry().joined_names();
+    throw NotFoundError(
+        "unknown physics backend '" + name + "'; known backends: " +
+        (known.empty() ? "(none registered: call register_builtin_backends())" : known));
   }
   if (!setup.scene || !setup.catalog)
     throw InputError("physics backend '" + name + "': the setup needs a scene and a catalog");

@@ -1,25 +1,19 @@
 #include "nbvgrasp/planning/policy.hpp"
 
 #include <algorithm>
-#include <map>
-#include <mutex>
 #include <sstream>
 
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/registry.hpp"
 #include "nbvgrasp/perception/semantic_grid.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 
 namespace nbvgrasp::planning {
 namespace {
 
-struct Registry {
-  std::mutex mutex;
-  std::map<std::string, PolicyFactory> factories;
-};
-
-Registry& registry() {
-  static Registry r;
+Registry<PolicyFactory>& registry() {
+  static Registry<PolicyFactory> r;
   return r;
 }
 
@@ -111,9 +105,7 @@ PolicyDecision InformationGainPolicy::next_view(const PolicyContext& ctx) {
 
 void register_policy(const std::string& name, PolicyFactory factory) {
   if (name.empty() || !factory) throw InputError("register_policy: empty name or factory");
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  r.factories[name] = std::move(factory);
+  registry().add(name, std::move(factory));
 }
 
 void register_builtin_policies() {
@@ -136,25 +128,12 @@ void register_builtin_policies() {
   });
 }
 
-std::vector<std::string> policy_names() {
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  std::vector<std::string> names;
-  for (const auto& kv : r.factories) names.push_back(kv.first);
-  return names;
-}
+std::vector<std::string> policy_names() { return registry().names(); }
 
 std::unique_ptr<Policy> make_policy(const std::string& name, const Config& config) {
-  PolicyFactory factory;
-  {
-    Registry& r = registry();
-    std::lock_guard<std::mutex> lock(r.mutex);
-    const auto it = r.factories.find(name);
-    if (it != r.factories.end()) factory = it->second;
-  }
+  const PolicyFactory factory = registry().find(name);
   if (!factory) {
-    std::string known;
-    for (const auto& n : policy_names()) known += (known.empty() ? "" : ", ") + n;
+    const std::string known = registry().joined_names();
     throw NotFoundError("unknown policy '" + name + "' (registered: " +
                         (known.empty() ? "none; call register_builtin_policies()" : known) + ")");
   }
