@@ -4,6 +4,7 @@ nbvgrasp_add_module(loop
   SOURCES
     active_grasp_planner.cpp
     arm_reachability.cpp
+    map_pictures.cpp
     trial.cpp
     view_motion.cpp
   DEPS nbvgrasp_physics nbvgrasp_records nbvgrasp_sim nbvgrasp_robot nbvgrasp_planning nbvgrasp_grasp nbvgrasp_eval nbvgrasp_replay_io

@@ -8,13 +8,13 @@
 #include <sstream>
 
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/core/mesh_io.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/eval/reconstruction_metrics.hpp"
 #include "nbvgrasp/loop/active_grasp_planner.hpp"
 #include "nbvgrasp/loop/arm_reachability.hpp"
+#include "nbvgrasp/loop/map_pictures.hpp"
 #include "nbvgrasp/loop/view_motion.hpp"
 #include "nbvgrasp/planning/view_sampler.hpp"
 #include "nbvgrasp/replay/recording.hpp"
@@ -391,59 +391,20 @@ class TrialRunner {
     sim::write_depth_png_mm(record_path(prefix.str() + "_depth.png"), frame.depth);
     sim::write_instance_png(record_path(prefix.str() + "_instance.png"), frame.instance);
     // Strip tile (paper Fig. 7): RGB at half size with detections tinted green.
-    RgbImage tile(frame.rgb.width / 2, frame.rgb.height / 2);
-    for (int v = 0; v < tile.height; ++v)
-      for (int u = 0; u < tile.width; ++u) {
-        Rgb c = frame.rgb.at(2 * u, 2 * v);
-        for (const auto& d : last_detections_)
-          if (d.confidence >= config_.detector.confidence_threshold && d.mask.at(2 * u, 2 * v))
-            c = Rgb{static_cast<std::uint8_t>(c[0] / 2), static_cast<std::uint8_t>(127 + c[1] / 2),
-                    static_cast<std::uint8_t>(c[2] / 2)};
-        tile.at(u, v) = c;
-      }
+    RgbImage tile =
+        strip_tile(frame.rgb, last_detections_, config_.detector.confidence_threshold);
     strip_tiles_.push_back(std::move(tile));
   }
 
   void write_map_files() {
-    planner_.tsdf().write_surface_ply(record_path("map_surface.ply"));
-    planner_.tsdf().write_point_cloud_ply(record_path("map_points.ply"));
-    planner_.tsdf().write_npy(record_path("map"));
-    planner_.semantic().write_ply(record_path("semantic_voxels.ply"));
-    planner_.semantic().write_npy(record_path("semantic"));
-    std::vector<Eigen::Vector3d> points;
-    std::vector<Eigen::Matrix<std::uint8_t, 3, 1>> colors;
-    for (const auto& c : candidates_) {
-      points.push_back(c.T_world_camera.translation());
-      colors.emplace_back(150, 150, 150);
-    }
-    for (const auto& v : result_.view_records) {
-      points.push_back(v.T_world_camera.translation());
-      colors.emplace_back(255, 40, 40);
-    }
-    write_point_cloud_ply(record_path("views.ply"), points, colors);
-    if (result_.grasp_executed) {
-      // The executed grasp as points along its fingers: a marker any 3D viewer shows.
-      std::vector<Eigen::Vector3d> g;
-      std::vector<Eigen::Matrix<std::uint8_t, 3, 1>> gc;
-      for (int side : {-1, 1})
-        for (int k = 0; k <= 20; ++k)
-          g.push_back(result_.grasp_pose *
-                      Eigen::Vector3d(0, side * result_.grasp_width / 2, -0.05 + 0.05 * k / 20.0)),
-              gc.emplace_back(40, 220, 40);
-      for (int k = 0; k <= 20; ++k)
-        g.push_back(result_.grasp_pose * Eigen::Vector3d(0, 0, -0.05 - 0.05 * k / 20.0)),
-            gc.emplace_back(40, 220, 40);
-      write_point_cloud_ply(record_path("grasp.ply"), g, gc);
-    }
-    if (!strip_tiles_.empty()) {
-      const int w = strip_tiles_.front().width, h = strip_tiles_.front().height;
-      RgbImage strip(w * static_cast<int>(strip_tiles_.size()), h);
-      for (std::size_t i = 0; i < strip_tiles_.size(); ++i)
-        for (int v = 0; v < h; ++v)
-          for (int u = 0; u < w; ++u)
-            strip.at(static_cast<int>(i) * w + u, v) = strip_tiles_[i].at(u, v);
-      sim::write_rgb_png(record_path("strip.png"), strip);
-    }
+    MapPictures pictures;
+    pictures.tsdf = &planner_.tsdf();
+    pictures.semantic = &planner_.semantic();
+    for (const auto& c : candidates_) pictures.candidates.push_back(c.T_world_camera);
+    for (const auto& v : result_.view_records) pictures.views.push_back(v.T_world_camera);
+    if (result_.grasp_executed) pictures.grasp = PictureGrasp{result_.grasp_pose, result_.grasp_width};
+    pictures.strip_tiles = std::move(strip_tiles_);
+    write_map_pictures(options_.record_dir, pictures);
   }
 
   const sim::Scene& scene_;

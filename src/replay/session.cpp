@@ -14,9 +14,8 @@
 
 #include "json_util.hpp"
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/core/mesh_io.hpp"
 #include "nbvgrasp/loop/arm_reachability.hpp"
-#include "nbvgrasp/replay/image_codec.hpp"
+#include "nbvgrasp/loop/map_pictures.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::replay {
@@ -39,23 +38,6 @@ ordered_json grasp_json(const grasp::Grasp& g) {
 }
 
 ordered_json box_json(const VoxelBox& b) { return ordered_json(detail::box_to_json(b)); }
-
-// The executed grasp as points along its fingers and approach: a marker any 3D viewer shows (the
-// trial's grasp.ply).
-void write_grasp_ply(const std::string& path, const grasp::Grasp& grasp) {
-  std::vector<Eigen::Vector3d> g;
-  std::vector<Eigen::Matrix<std::uint8_t, 3, 1>> gc;
-  for (int side : {-1, 1})
-    for (int k = 0; k <= 20; ++k) {
-      g.push_back(grasp.pose * Eigen::Vector3d(0, side * grasp.width / 2, -0.05 + 0.05 * k / 20.0));
-      gc.emplace_back(40, 220, 40);
-    }
-  for (int k = 0; k <= 20; ++k) {
-    g.push_back(grasp.pose * Eigen::Vector3d(0, 0, -0.05 - 0.05 * k / 20.0));
-    gc.emplace_back(40, 220, 40);
-  }
-  write_point_cloud_ply(path, g, gc);
-}
 
 }  // namespace
 
@@ -82,18 +64,11 @@ StepResult Session::process(const LoadedFrame& frame, bool tick) {
   const RgbImage& rgb = frame.observation.rgb;
   if (!rgb.empty()) {
     // Strip tile (paper Fig. 7, as the trial's): RGB at half size, fused target detections tinted.
-    const double tau_p = setup_.config.detector.confidence_threshold;
-    RgbImage tile(rgb.width / 2, rgb.height / 2);
-    for (int v = 0; v < tile.height; ++v)
-      for (int u = 0; u < tile.width; ++u) {
-        Rgb c = rgb.at(2 * u, 2 * v);
-        for (const auto& d : frame.detections)
-          if (d.class_name == setup_.target_class && d.confidence >= tau_p &&
-              d.mask.at(2 * u, 2 * v))
-            c = Rgb{static_cast<std::uint8_t>(c[0] / 2), static_cast<std::uint8_t>(127 + c[1] / 2),
-                    static_cast<std::uint8_t>(c[2] / 2)};
-        tile.at(u, v) = c;
-      }
+    std::vector<perception::Detection> target;
+    for (const auto& d : frame.detections)
+      if (d.class_name == setup_.target_class) target.push_back(d);
+    RgbImage tile =
+        loop::strip_tile(rgb, target, setup_.config.detector.confidence_threshold);
     if (strip_tiles_.empty() ||
         (strip_tiles_.front().width == tile.width && strip_tiles_.front().height == tile.height))
       strip_tiles_.push_back(std::move(tile));
@@ -160,35 +135,14 @@ void Session::write_pictures(const std::string& dir) const {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(dir + ": cannot create the output folder: " + ec.message());
-  const auto path = [&dir](const std::string& name) {
-    return (std::filesystem::path(dir) / name).string();
-  };
-  pipeline_.tsdf().write_surface_ply(path("map_surface.ply"));
-  pipeline_.tsdf().write_point_cloud_ply(path("map_points.ply"));
-  pipeline_.tsdf().write_npy(path("map"));
-  pipeline_.semantic().write_ply(path("semantic_voxels.ply"));
-  pipeline_.semantic().write_npy(path("semantic"));
-  std::vector<Eigen::Vector3d> points;
-  std::vector<Eigen::Matrix<std::uint8_t, 3, 1>> colors;
-  for (const auto& c : pipeline_.candidates()) {
-    points.push_back(c.T_world_camera.translation());
-    colors.emplace_back(150, 150, 150);
-  }
-  for (const auto& T : tick_poses_) {
-    points.push_back(T.translation());
-    colors.emplace_back(255, 40, 40);
-  }
-  write_point_cloud_ply(path("views.ply"), points, colors);
-  if (decided_grasp_) write_grasp_ply(path("grasp.ply"), *decided_grasp_);
-  if (!strip_tiles_.empty()) {
-    const int w = strip_tiles_.front().width, h = strip_tiles_.front().height;
-    RgbImage strip(w * static_cast<int>(strip_tiles_.size()), h);
-    for (std::size_t i = 0; i < strip_tiles_.size(); ++i)
-      for (int v = 0; v < h; ++v)
-        for (int u = 0; u < w; ++u)
-          strip.at(static_cast<int>(i) * w + u, v) = strip_tiles_[i].at(u, v);
-    detail::write_bytes(path("strip.png"), encode_rgb_png(strip));
-  }
+  loop::MapPictures pictures;
+  pictures.tsdf = &pipeline_.tsdf();
+  pictures.semantic = &pipeline_.semantic();
+  for (const auto& c : pipeline_.candidates()) pictures.candidates.push_back(c.T_world_camera);
+  pictures.views = tick_poses_;
+  if (decided_grasp_) pictures.grasp = loop::PictureGrasp{decided_grasp_->pose, decided_grasp_->width};
+  pictures.strip_tiles = strip_tiles_;
+  loop::write_map_pictures(dir, pictures);
 }
 
 void Session::reset() {
