@@ -13,6 +13,8 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(NBVGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Engines and heavy optional parts. Without Simbody only the `ode` engine is registered.
+option(NBVGRASP_WITH_SIMBODY "Build the Simbody physics backend (libsimbody-dev)" ON)
 option(NBVGRASP_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
 option(NBVGRASP_WITH_OPEN3D "Compare TSDF integration against Open3D in the benchmarks" OFF)
 # The `vgn` grasp detector runs VGN's network on LibTorch (Debian: libtorch-dev). AUTO builds it when
@@ -46,7 +48,10 @@ find_package(Threads REQUIRED)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
 find_package(CGAL REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
-find_package(Simbody REQUIRED)
+if(NBVGRASP_WITH_SIMBODY)
+  find_package(Simbody REQUIRED)
+endif()
+message(STATUS "nbvgrasp: Simbody backend: ${NBVGRASP_WITH_SIMBODY}")
 find_package(TBB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
@@ -78,13 +83,27 @@ function(nbvgrasp_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
 endfunction()
 
-# nbvgrasp_add_module(<name> SOURCES ... DEPS ... PRIVATE_DEPS ...) -> library nbvgrasp_<name>.
+include(GNUInstallDirs)
+
+# nbvgrasp_install_library(<target> <export name>): installed as a static library and exported as
+# nbvgrasp::<export name> (nbvgraspConfig.cmake); usable as that name inside this build too.
+function(nbvgrasp_install_library target export_name)
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${export_name})
+  add_library(nbvgrasp::${export_name} ALIAS ${target})
+  install(TARGETS ${target} EXPORT nbvgraspTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endfunction()
+
+# nbvgrasp_add_module(<name> SOURCES ... DEPS ... PRIVATE_DEPS ...) -> library nbvgrasp_<name>,
+# exported as nbvgrasp::<name>. DEPS are the modules (and libraries) it may include; the
+# dependency order of docs/DESIGN.md section 1 is what these lists say.
 function(nbvgrasp_add_module name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(nbvgrasp_${name} STATIC ${ARG_SOURCES})
-  target_include_directories(nbvgrasp_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(nbvgrasp_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(nbvgrasp_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   nbvgrasp_warnings(nbvgrasp_${name})
+  nbvgrasp_install_library(nbvgrasp_${name} ${name})
 endfunction()
 
 add_subdirectory(src)
@@ -101,3 +120,19 @@ endif()
 if(NBVGRASP_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
 endif()
+
+# Installation: headers, the static libraries, the `nbvgrasp` executable and a CMake package
+# (find_package(nbvgrasp) -> nbvgrasp::<module> targets; examples/custom_policy uses it).
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/nbvgrasp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS nbvgrasp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+set(NBVGRASP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/nbvgrasp)
+install(EXPORT nbvgraspTargets NAMESPACE nbvgrasp:: DESTINATION ${NBVGRASP_CMAKE_DIR})
+configure_package_config_file(cmake/nbvgraspConfig.cmake.in
+                              ${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfig.cmake
+                              INSTALL_DESTINATION ${NBVGRASP_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfigVersion.cmake
+        DESTINATION ${NBVGRASP_CMAKE_DIR})

@@ -1,7 +1,9 @@
 # Grasp detection (paper section 2.3): detectors on the TSDF, the semantic grasp filter, the stability window.
 # VGN's network is its own library so that LibTorch's headers and flags reach one source file only.
 add_library(nbvgrasp_grasp_vgn_network STATIC vgn_network.cpp)
-target_include_directories(nbvgrasp_grasp_vgn_network PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(nbvgrasp_grasp_vgn_network PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+nbvgrasp_install_library(nbvgrasp_grasp_vgn_network grasp_vgn_network)
 target_link_libraries(nbvgrasp_grasp_vgn_network PUBLIC nbvgrasp_perception)
 nbvgrasp_warnings(nbvgrasp_grasp_vgn_network)
 if(NBVGRASP_HAVE_TORCH)
