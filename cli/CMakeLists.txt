@@ -1,6 +1,5 @@
 add_executable(nbvgrasp
   main.cpp
-  calibrate_command.cpp
   render_command.cpp
   eval_command.cpp
   experiment_command.cpp
@@ -18,4 +17,8 @@ target_link_libraries(nbvgrasp PRIVATE nbvgrasp_sim nbvgrasp_physics nbvgrasp_re
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_calib nbvgrasp_robot)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_backends)
 target_link_libraries(nbvgrasp PRIVATE nbvgrasp_replay)
+if(NBVGRASP_WITH_CALIB)
+  target_sources(nbvgrasp PRIVATE calibrate_command.cpp)
+  target_compile_definitions(nbvgrasp PRIVATE NBVGRASP_WITH_CALIB=1)
+endif()
 nbvgrasp_warnings(nbvgrasp)

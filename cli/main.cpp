@@ -23,7 +23,9 @@ int main(int argc, char** argv) {
   nbvgrasp::cli::register_trial_command(app, global);
   nbvgrasp::cli::register_render_command(app, global);
   nbvgrasp::cli::register_eval_command(app, global);
+#ifdef NBVGRASP_WITH_CALIB
   nbvgrasp::cli::register_calibrate_command(app, global);
+#endif
   nbvgrasp::cli::register_experiment_command(app, global);
   nbvgrasp::cli::register_report_command(app, global);
   nbvgrasp::cli::register_scene_command(app, global);

@@ -87,8 +87,9 @@ BoardDetection detect_chessboard(const cv::Mat& img, const BoardSpec& board) {
   BoardDetection det;
   const cv::Size pattern(board.squares_x - 1, board.squares_y - 1);
   std::vector<cv::Point2f> corners;
-  // The sector-based detector: sub-pixel corners, and about 0.2-1 s per image where the classic
-  // findChessboardCorners can spend over 10 s on an image with a partly hidden board.
+  // The sector-based detector: sub-pixel corners, and bounded time where the classic
+  // findChessboardCorners can spend many times longer on an image with a partly hidden board
+  // (docs/PERFORMANCE.md, "Measurements behind the code").
   const bool found =
       cv::findChessboardCornersSB(img, pattern, corners, cv::CALIB_CB_NORMALIZE_IMAGE);
   if (!found || static_cast<int>(corners.size()) != board.corner_count()) return det;

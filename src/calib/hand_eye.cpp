@@ -84,36 +84,6 @@ Pose average_poses(const std::vector<Pose>& poses) {
 
 }  // namespace
 
-const char* to_string(HandEyeMethod m) {
-  switch (m) {
-    case HandEyeMethod::kTsai:
-      return "tsai";
-    case HandEyeMethod::kPark:
-      return "park";
-    case HandEyeMethod::kHoraud:
-      return "horaud";
-    case HandEyeMethod::kAndreff:
-      return "andreff";
-    case HandEyeMethod::kDaniilidis:
-      return "daniilidis";
-  }
-  return "?";
-}
-
-HandEyeMethod parse_hand_eye_method(const std::string& name) {
-  for (HandEyeMethod m : all_hand_eye_methods())
-    if (name == to_string(m)) return m;
-  throw NotFoundError("unknown hand-eye method '" + name +
-                      "' (expected tsai, park, horaud, andreff or daniilidis)");
-}
-
-const std::vector<HandEyeMethod>& all_hand_eye_methods() {
-  static const std::vector<HandEyeMethod> methods = {
-      HandEyeMethod::kTsai, HandEyeMethod::kPark, HandEyeMethod::kHoraud, HandEyeMethod::kAndreff,
-      HandEyeMethod::kDaniilidis};
-  return methods;
-}
-
 double frame_rms(const FrameObservation& f, const CameraModel& camera, const Pose& X,
                  const Pose& B) {
   const Pose T_camera_board = X.inverse() * f.T_base_flange.inverse() * B;

@@ -9,10 +9,8 @@ add_library(nbvgrasp_fuzz_scene STATIC ${NBVGRASP_SRC}/sim/scene.cpp)
 target_link_libraries(nbvgrasp_fuzz_scene PUBLIC nbvgrasp_core PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(nbvgrasp_fuzz_calib STATIC ${NBVGRASP_SRC}/calib/recording.cpp ${NBVGRASP_SRC}/calib/yaml_util.cpp
-                                       ${NBVGRASP_SRC}/calib/calibration_io.cpp)
+                                       ${NBVGRASP_SRC}/calib/calibration_io.cpp ${NBVGRASP_SRC}/calib/hand_eye_method.cpp)
 target_link_libraries(nbvgrasp_fuzz_calib PUBLIC nbvgrasp_core ${NBVGRASP_YAML_TARGET})
-# calibration_io.cpp's writer names hand_eye.cpp (OpenCV calib3d); only its loader is fuzzed, and
-# section garbage collection (lld) drops the writer.
 target_compile_options(nbvgrasp_fuzz_calib PRIVATE -ffunction-sections -fdata-sections)
 
 add_library(nbvgrasp_fuzz_perception STATIC ${NBVGRASP_SRC}/perception/detector.cpp)
