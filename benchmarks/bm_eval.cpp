@@ -1,4 +1,4 @@
-// Ground-truth kernels of module eval (issue 11): occupancy + SDF of a 6-object YCB scene at 40^3,
+// Ground-truth kernels of module eval: occupancy + SDF of a 6-object YCB scene at 40^3,
 // and the target occlusion test of the scene generator.
 #include <cmath>
 #include <string>

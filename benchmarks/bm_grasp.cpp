@@ -1,4 +1,4 @@
-// Grasp detection (issue 6): the analytic `antipodal` detector on the 40^3 TSDF of a 6-object YCB
+// Grasp detection: the analytic `antipodal` detector on the 40^3 TSDF of a 6-object YCB
 // scene (data/scenes/occluded_soup_can.json: cracker box, soup can, sugar box, mustard bottle,
 // apple, lemon) rendered by sim::RgbdRenderer from 3 views (the initial view plus two more).
 // Target: <= 30 ms median, single threaded. Arg = number of views integrated (3 = the target's

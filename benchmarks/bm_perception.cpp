@@ -1,4 +1,4 @@
-// Perception kernels (issue 4): TSDF integration of one 640x480 depth image into 40^3 (target <=
+// Perception kernels: TSDF integration of one 640x480 depth image into 40^3 (target <=
 // 0.3 ms median, single thread) and semantic integration of a 20k-pixel mask (target <= 0.5 ms).
 
 #include <benchmark/benchmark.h>

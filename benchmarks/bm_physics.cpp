@@ -1,4 +1,4 @@
-// Physics benchmarks of issue 7 (docs/PERFORMANCE.md, "Physics (issue 7)").
+// Physics benchmarks (docs/PERFORMANCE.md, "Physics").
 //   BM_GraspExecute/<engine>: one full GraspExecutor run (IK, transit from the ready configuration,
 //     approach, close, lift 10 cm, hold 1 s) of a top-down grasp 2 cm below the top of the tomato
 //     soup can of data/scenes/simple_three.json (next to a cracker box and an apple). Backend

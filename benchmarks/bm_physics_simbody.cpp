@@ -1,5 +1,5 @@
 // BM_GraspExecute/<engine>/<scene>: one GraspExecutor run (transit to the pregrasp, approach,
-// close, lift, hold) from the ready configuration, backend construction included. Target (issue 8):
+// close, lift, hold) from the ready configuration, backend construction included. Target:
 // Simbody at most 2 s wall (median); ODE runs the same grasps for the ratio (docs/PERFORMANCE.md).
 //   box:  a 5 cm cube of 0.3 kg alone, top-down grasp (as the shared backend suite)
 //   can:  the tomato soup can of data/scenes/simple_three.json next to a cracker box and an apple,

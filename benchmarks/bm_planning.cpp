@@ -1,4 +1,4 @@
-// Planning and kinematics kernels (issue 5); results in docs/PERFORMANCE.md.
+// Planning and kinematics kernels; results in docs/PERFORMANCE.md.
 //  - BM_InformationGain64: rear-side gains (eq. 2-4) of the 64 Fibonacci hemisphere candidates on a
 //    realistic map: the YCB scene data/scenes/occluded_soup_can.json rendered and integrated from 3
 //    views. Target: <= 20 ms median, single thread. Counters: per-candidate time, voxel steps/s.

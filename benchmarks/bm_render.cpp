@@ -1,6 +1,6 @@
 // Rendering cost of one 640 x 480 frame of a 6-object YCB scene
-// (data/scenes/occluded_soup_can.json, about 98k triangles) from the initial view. Target (issue
-// 3): depth + instance <= 5 ms median, single thread.
+// (data/scenes/occluded_soup_can.json, about 98k triangles) from the initial view. Target:
+// depth + instance <= 5 ms median, single thread.
 #include <benchmark/benchmark.h>
 
 #include "nbvgrasp/core/config.hpp"

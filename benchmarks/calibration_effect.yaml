@@ -1,4 +1,4 @@
-# Issue 10, effect of the camera extrinsic on grasping (docs/CALIBRATION.md): the semantic policy on the
+# Effect of the camera extrinsic on grasping (docs/CALIBRATION.md): the semantic policy on the
 # shipped scenes; run three times, each into its own --out, with the extrinsic the planner believes:
 #   nbvgrasp experiment --config benchmarks/calibration_effect.yaml --out results/calib_true
 #   nbvgrasp experiment --config benchmarks/calibration_effect.yaml --out results/calib_perturbed \

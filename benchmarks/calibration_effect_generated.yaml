@@ -1,4 +1,4 @@
-# Issue 10, effect of the camera extrinsic on grasping over generated clutter (docs/CALIBRATION.md): the
+# Effect of the camera extrinsic on grasping over generated clutter (docs/CALIBRATION.md): the
 # semantic policy on 12 packed scenes of development seeds 3000-3011 (not the evaluation seeds of
 # Tables 2 and 3); run three times, each into its own --out, with the extrinsic the planner believes:
 #   nbvgrasp experiment --config benchmarks/calibration_effect_generated.yaml --out results/calibgen_true

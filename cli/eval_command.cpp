@@ -1,5 +1,5 @@
-// nbvgrasp eval: reconstruction quality of a recorded map against the scene's ground truth (issue
-// 11).
+// nbvgrasp eval: reconstruction quality of a recorded map against the scene's ground truth
+// (docs/EVALUATION.md).
 #include <algorithm>
 #include <filesystem>
 #include <fstream>

@@ -1,4 +1,4 @@
-// Cross-engine comparison (issue 8): the statistics from hand-computed cases, and the real
+// Cross-engine comparison (docs/ENGINES.md): the statistics from hand-computed cases, and the real
 // `nbvgrasp compare-backends` on two scenes with one grasp each, whose counts must add up.
 
 #include <gtest/gtest.h>

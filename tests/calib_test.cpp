@@ -563,7 +563,7 @@ TEST(CalibIo, LoaderRejectsBrokenFiles) {
 TEST(CalibData, ShippedRecordingCalibratesToItsGroundTruth) {
   // The shipped sample also carries 0.1 mm / 0.01 deg of flange pose noise and one corrupted frame
   // (docs/CALIBRATION.md); pose noise is coherent over a frame's corners, so the bound here is the
-  // issue's translation bound and twice its rotation bound.
+  // documented translation bound and twice its rotation bound.
   const std::string dir = std::string(NBVGRASP_TEST_DATA_DIR) + "/calibration/panda_d435_synthetic";
   const SyntheticGroundTruth gt = load_ground_truth_yaml(dir + "/ground_truth.yaml");
   ASSERT_EQ(gt.corrupted.size(), 1u);

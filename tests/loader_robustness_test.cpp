@@ -1,5 +1,5 @@
 // Bad-input regressions of every user-fed loader (docs/RELIABILITY.md). Each case here was found by
-// a libFuzzer target of tests/fuzz or is one of the bad-input classes of issue 12 (truncated, wrong
+// a libFuzzer target of tests/fuzz or is one of the bad-input classes (truncated, wrong
 // types, NaN/inf, huge sizes, empty or non-manifold meshes). A loader must reject bad input with an
 // nbvgrasp error naming the file and the field or line, never crash, hang or allocate without
 // bound.

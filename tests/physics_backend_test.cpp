@@ -1,6 +1,6 @@
 // The shared, engine-agnostic physics suite: every backend registered by name must pass it
-// unchanged (INSTANTIATE_TEST_SUITE_P at the bottom lists the engines). Thresholds come from issue
-// 7; where an engine needs a different one it must be written here with the reason.
+// unchanged (INSTANTIATE_TEST_SUITE_P at the bottom lists the engines). Thresholds are the same for
+// every engine; where an engine needs a different one it must be written here with the reason.
 
 #include <gtest/gtest.h>
 
@@ -312,7 +312,7 @@ TEST_P(PhysicsBackendTest, BlowUpIsReportedAsPhysicsError) {
 }
 
 TEST_P(PhysicsBackendTest, AbsurdForceIsABlowUpReportedAsPhysicsError) {
-  // Fault injection (issue 12): 1e6 N on a 0.3 kg box accelerates it past the 20 m/s speed bound
+  // Fault injection (docs/RELIABILITY.md): 1e6 N on a 0.3 kg box accelerates it past the 20 m/s speed bound
   // within the first internal step; the engine must notice and stop, naming the body.
   auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.025})));
   b->step(0.02);

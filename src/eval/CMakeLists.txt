@@ -1,4 +1,4 @@
-# CGAL stays inside these .cpp files (about 15 s of compile per translation unit).
+# CGAL stays inside these .cpp files (its compile cost per translation unit: docs/PERFORMANCE.md).
 nbvgrasp_add_module(eval
   SOURCES
     mesh_preparation.cpp

@@ -72,9 +72,9 @@ double box_distance2(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
 }
 
 // Bounding-volume hierarchy for closest-point queries. CGAL's AABB_tree visits children in a fixed
-// order and prunes weakly at distances of a few centimetres (3-11 us per query on a 16k-face mesh,
-// measured); visiting the nearer child first and pruning by box distance makes band-wide SDF
-// queries ~10x cheaper.
+// order and prunes weakly at distances of a few centimetres; visiting the nearer child first and
+// pruning by box distance makes band-wide SDF queries much cheaper (docs/PERFORMANCE.md,
+// "Measurements behind the code").
 class DistanceBvh {
  public:
   explicit DistanceBvh(const TriangleMesh& mesh) {

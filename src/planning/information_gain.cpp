@@ -36,8 +36,8 @@ inline bool visit_voxel(std::size_t lin, std::uint8_t s, std::uint8_t* prev, std
 }
 
 // One ray of the sensor model. Out of line on purpose: in a small function the traversal state and
-// the visitor's state stay in registers (inlined into visible_set they spilled to the stack, 20%
-// slower).
+// the visitor's state stay in registers (inlined into visible_set they spill to the stack, which
+// is slower: docs/PERFORMANCE.md, "Measurements behind the code").
 __attribute__((noinline)) std::int64_t cast_ray(const VoxelRayCaster& caster,
                                                 const Eigen::Vector3d& origin,
                                                 const Eigen::Vector3d& dir,
@@ -206,7 +206,7 @@ void InformationGain::walk(const Pose& T_world_camera, std::uint8_t informative,
   CachedRay* rays = reinterpret_cast<CachedRay*>(arena_->base() + pose.rays_offset);
   for (std::uint32_t i = 0; i < pose.count; ++i) {
     CachedRay& ray = rays[i];
-    // Loaded per ray on purpose: hoisted out of the loop it measured 15-25 % slower (back to back).
+    // Loaded per ray on purpose: hoisted out of the loop it is slower (docs/PERFORMANCE.md).
     const Index* base = reinterpret_cast<const Index*>(arena_->base());
     std::uint8_t prev = kUnobserved;
     bool stopped = false;

@@ -6,8 +6,8 @@ namespace nbvgrasp::planning {
 
 /// Memory for InformationGain's ray cache: one anonymous mapping of `capacity` bytes, handed out
 /// front to back. Only the pages in use are backed, by transparent huge pages where the kernel
-/// offers them: the cache of one decision touches about 12 MiB, which in 4 KiB pages cost more
-/// page faults (about 3000, 4 us each on a virtual machine) than the traversals it saves.
+/// offers them: the cache of one decision touches about 12 MiB, which in 4 KiB pages costs more in
+/// page faults than the traversals it saves (docs/PERFORMANCE.md, "Measurements behind the code").
 class RayArena {
  public:
   /// Reserves address space only; throws std::bad_alloc when the mapping fails.

@@ -48,7 +48,8 @@ struct TrialOptions {
   double settle_time = 0.3;      ///< s of physics before the first frame (arm held)
   /// Evaluate the map after every view against CGAL ground truth of the settled scene (render
   /// meshes; docs/EVALUATION.md): coverage, TSDF error, semantic precision/recall, B_t vs the true
-  /// box. Costs one ground-truth computation per trial (~0.1-0.3 s) plus ~1 ms per view.
+  /// box. Costs one ground-truth computation per trial plus an evaluation per view (times in
+  /// docs/PERFORMANCE.md, "Measurements behind the code").
   bool metrics = false;
   /// Fault injection for tests (docs/RELIABILITY.md): called once with the trial's engine after the
   /// settle, before the first frame; e.g. PhysicsBackend::inject_nan_velocity. Null = nothing.
