@@ -30,7 +30,7 @@ target_link_libraries(nbvgrasp_fuzz_meshprep PUBLIC nbvgrasp_core PRIVATE CGAL::
 
 # The recording and TUM readers without the pipeline (the serve target links the full library).
 add_library(nbvgrasp_fuzz_replay STATIC ${NBVGRASP_SRC}/replay/recording.cpp ${NBVGRASP_SRC}/replay/json_util.cpp
-                                        ${NBVGRASP_SRC}/replay/image_codec.cpp)
+                                        ${NBVGRASP_SRC}/replay/image_codec.cpp ${NBVGRASP_SRC}/sim/image_io.cpp)
 target_link_libraries(nbvgrasp_fuzz_replay PUBLIC nbvgrasp_core nbvgrasp_fuzz_calib nbvgrasp_fuzz_perception
                       PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
 target_compile_options(nbvgrasp_fuzz_replay PRIVATE -ffunction-sections -fdata-sections)
