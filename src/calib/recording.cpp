@@ -79,6 +79,22 @@ Eigen::Vector3d BoardSpec::corner_position(int id) const {
   return {(i + 1) * square_size, (j + 1) * square_size, 0.0};
 }
 
+void set_camera_matrix(const std::vector<double>& k, PinholeIntrinsics* K, const std::string& where,
+                       const std::string& field) {
+  if (k.size() != 9) throw InputError(where + ": " + field + " needs 9 numbers (row-major 3x3)");
+  if (k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0)
+    throw InputError(where + ": camera_matrix must be [fx, 0, cx, 0, fy, cy, 0, 0, 1] (no skew)");
+  K->fx = k[0];
+  K->cx = k[2];
+  K->fy = k[4];
+  K->cy = k[5];
+  try {
+    K->validate();
+  } catch (const InputError& e) {
+    throw InputError(where + ": " + e.what());
+  }
+}
+
 CameraModel load_camera_yaml(const std::string& path) {
   const YAML::Node root = detail::load_yaml_file(path);
   CameraModel cam;
@@ -87,19 +103,7 @@ CameraModel load_camera_yaml(const std::string& path) {
   const YAML::Node km = require(root, "camera_matrix", path);
   const YAML::Node kdata = km.IsMap() ? require(km, "data", path) : km;
   const auto k = as_doubles(kdata, "camera_matrix.data", path);
-  if (k.size() != 9)
-    throw InputError(path + ": camera_matrix.data needs 9 numbers (row-major 3x3)");
-  if (k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0)
-    throw InputError(path + ": camera_matrix must be [fx, 0, cx, 0, fy, cy, 0, 0, 1] (no skew)");
-  cam.intrinsics.fx = k[0];
-  cam.intrinsics.cx = k[2];
-  cam.intrinsics.fy = k[4];
-  cam.intrinsics.cy = k[5];
-  try {
-    cam.intrinsics.validate();
-  } catch (const InputError& e) {
-    throw InputError(path + ": " + e.what());
-  }
+  set_camera_matrix(k, &cam.intrinsics, path, "camera_matrix.data");
   const std::string model =
       as_string(require(root, "distortion_model", path), "distortion_model", path);
   const YAML::Node dm = require(root, "distortion_coefficients", path);

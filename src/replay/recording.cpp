@@ -72,18 +72,7 @@ calib::CameraModel camera_from_json(const json& j, const std::string& where) {
     k = km.is_object() ? detail::get_numbers(km, "data", where + ".camera_matrix")
                        : detail::get_numbers(j, "camera_matrix", where);
   }
-  if (k.size() != 9) throw InputError(where + ": camera_matrix needs 9 numbers (row-major 3x3)");
-  if (k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0)
-    throw InputError(where + ": camera_matrix must be [fx, 0, cx, 0, fy, cy, 0, 0, 1] (no skew)");
-  cam.intrinsics.fx = k[0];
-  cam.intrinsics.cx = k[2];
-  cam.intrinsics.fy = k[4];
-  cam.intrinsics.cy = k[5];
-  try {
-    cam.intrinsics.validate();
-  } catch (const InputError& e) {
-    throw InputError(where + ": " + e.what());
-  }
+  calib::set_camera_matrix(k, &cam.intrinsics, where, "camera_matrix");
   std::vector<double> d;
   const char* dkey = message ? "D" : "distortion_coefficients";
   if (j.contains(dkey)) {

@@ -80,6 +80,12 @@ struct Recording {
 /// poses.csv or only in images/ are listed in `skipped`. Throws InputError when no frame has both.
 Recording load_recording(const std::string& dir);
 
+/// The pinhole part of a camera_info camera matrix (row-major [fx, 0, cx, 0, fy, cy, 0, 0, 1], no
+/// skew) into `K`, whose width and height are already set; validated. Every InputError starts with
+/// `where`; `field` names the matrix in the size message.
+void set_camera_matrix(const std::vector<double>& k, PinholeIntrinsics* K, const std::string& where,
+                       const std::string& field);
+
 /// ROS camera_info / OpenCV style YAML: image_width, image_height, camera_matrix {rows, cols,
 /// data}, distortion_model (plumb_bob or none), distortion_coefficients {rows, cols, data} (0, 4 or
 /// 5 values).
