@@ -37,24 +37,13 @@ void run_replay_command(const ReplayCliOptions& o, const GlobalOptions& g) {
     throw InputError("--pose-frame " + o.pose_frame + ": expected camera or flange");
   read.tum_tick_period = o.tick_period;
   replay::Sequence seq = replay::load_sequence(o.dir, read);
-  if (!o.camera_info.empty()) {
-    seq.meta.camera = calib::load_camera_yaml(o.camera_info);
-    if (seq.meta.camera.has_distortion())
-      throw InputError(o.camera_info +
-                       ": non-zero distortion; the planner needs rectified depth images");
-    seq.meta.has_camera = true;
-  }
+  apply_camera_info(o.camera_info, &seq.meta);
   if (!o.base_from_recording.empty())
     seq.meta.T_base_recording = parse_pose(o.base_from_recording, "--base-from-recording");
   std::optional<Pose> hand_eye;
   if (!o.camera_calibration.empty())
     hand_eye = calib::load_camera_calibration(o.camera_calibration).T_flange_camera;
-  // The recording's own config unless one is given: a recorded trial replays with its parameters.
-  ConfigOptions config_options = o.config;
-  if (config_options.file.empty() && !seq.meta.config_path.empty())
-    config_options.file = seq.meta.config_path;
-  Config config = config_options.load(g);
-  if (!o.policy.empty()) config.planner.policy = o.policy;
+  const Config config = session_config(o.config, seq.meta, o.policy, g);
   const replay::SessionSetup setup = replay::setup_for(
       seq, config, o.target, parse_candidate_source(o.candidates), g.data_dir, o.seed);
   if (!g.json) {
@@ -94,15 +83,14 @@ void register_replay_command(CLI::App& app, const GlobalOptions& global) {
       ->required()
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--target", opts->target, "Target class (text prompt); default: the recording's");
-  cmd->add_option("--camera-calibration", opts->camera_calibration,
-                  "calib.yaml from `nbvgrasp calibrate`: T_flange_camera for flange poses")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--camera-info", opts->camera_info,
-                  "Intrinsics YAML (ROS camera_info style); default: the recording's")
-      ->check(CLI::ExistingFile);
+  add_camera_calibration_option(
+      cmd, &opts->camera_calibration,
+      "calib.yaml from `nbvgrasp calibrate`: T_flange_camera for flange poses");
+  add_camera_info_option(cmd, &opts->camera_info,
+                         "Intrinsics YAML (ROS camera_info style); default: the recording's");
   cmd->add_option("--out", opts->out,
                   "Folder for replay.jsonl and the map pictures (PLY, NPY, strip.png)");
-  cmd->add_option("--policy", opts->policy, "View policy; default planner.policy of the config");
+  add_policy_option(cmd, &opts->policy);
   cmd->add_option("--seed", opts->seed, "Planner seed (random policy); default: the recording's");
   cmd->add_option(
       "--candidates", opts->candidates,

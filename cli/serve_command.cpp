@@ -48,22 +48,12 @@ void run_serve_command(const ServeCliOptions& o, const GlobalOptions& g) {
     seq.meta = replay::parse_meta(text.str(), o.meta,
                                   std::filesystem::path(o.meta).parent_path().string());
   }
-  if (!o.camera_info.empty()) {
-    seq.meta.camera = calib::load_camera_yaml(o.camera_info);
-    if (seq.meta.camera.has_distortion())
-      throw InputError(o.camera_info +
-                       ": non-zero distortion; the planner needs rectified depth images");
-    seq.meta.has_camera = true;
-  }
+  apply_camera_info(o.camera_info, &seq.meta);
   if (!seq.meta.has_camera)
     throw InputError(
         "serve needs the depth camera's intrinsics: --camera-info camera_info.yaml (or --meta "
         "meta.json)");
-  ConfigOptions config_options = o.config;
-  if (config_options.file.empty() && !seq.meta.config_path.empty())
-    config_options.file = seq.meta.config_path;
-  Config config = config_options.load(g);
-  if (!o.policy.empty()) config.planner.policy = o.policy;
+  const Config config = session_config(o.config, seq.meta, o.policy, g);
   replay::ServeOptions options;
   options.setup =
       replay::setup_for(seq, config, o.target, parse_candidate_source(o.candidates), g.data_dir,
@@ -104,17 +94,15 @@ void register_serve_command(CLI::App& app, const GlobalOptions& global) {
                                      "next-best views and grasps out (docs/REPLAY.md)");
   opts->config.add(cmd);
   cmd->add_option("--target", opts->target, "Target class (text prompt)");
-  cmd->add_option("--camera-info", opts->camera_info,
-                  "Depth camera intrinsics (ROS camera_info style YAML)")
-      ->check(CLI::ExistingFile);
+  add_camera_info_option(cmd, &opts->camera_info,
+                         "Depth camera intrinsics (ROS camera_info style YAML)");
   cmd->add_option("--meta", opts->meta,
                   "A recording's meta.json: intrinsics, target, candidates, config")
       ->check(CLI::ExistingFile);
-  cmd->add_option(
-         "--camera-calibration", opts->camera_calibration,
-         "calib.yaml from `nbvgrasp calibrate`: T_flange_camera for messages with flange poses")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--policy", opts->policy, "View policy; default planner.policy of the config");
+  add_camera_calibration_option(
+      cmd, &opts->camera_calibration,
+      "calib.yaml from `nbvgrasp calibrate`: T_flange_camera for messages with flange poses");
+  add_policy_option(cmd, &opts->policy);
   cmd->add_option("--seed", opts->seed, "Planner seed (random policy)")->capture_default_str();
   cmd->add_option(
       "--candidates", opts->candidates,
