@@ -16,11 +16,11 @@
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/grasp_executor.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
-#include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/physics/scene_generator.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp {
 namespace {

@@ -15,9 +15,9 @@
 #include "nbvgrasp/backends/simbody_backend.hpp"
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/grasp_executor.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp {

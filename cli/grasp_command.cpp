@@ -8,9 +8,9 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/geometry.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/grasp_executor.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::cli {

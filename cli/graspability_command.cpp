@@ -17,11 +17,11 @@
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/experiment/backend_comparison.hpp"
 #include "nbvgrasp/experiment/oracle_grasps.hpp"
-#include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/physics/scene_generator.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::cli {
 namespace {

@@ -8,8 +8,8 @@
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
-#include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/physics/scene_generator.hpp"
+#include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::cli {
 namespace {

@@ -27,9 +27,9 @@
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/experiment/experiment.hpp"
 #include "nbvgrasp/loop/trial.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/records/report.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::experiment {
 namespace {

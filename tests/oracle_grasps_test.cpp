@@ -6,9 +6,9 @@
 
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/experiment/backend_comparison.hpp"
 #include "nbvgrasp/experiment/oracle_grasps.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 #include "physics_test_util.hpp"
 
 namespace nbvgrasp {

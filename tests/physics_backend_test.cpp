@@ -9,12 +9,12 @@
 
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/robot/cartesian_controller.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/grasp_executor.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
-#include "nbvgrasp/sim/scene.hpp"
 #include "nbvgrasp/physics/scene_generator.hpp"
+#include "nbvgrasp/robot/cartesian_controller.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
+#include "nbvgrasp/sim/scene.hpp"
 #include "physics_test_util.hpp"
 
 namespace nbvgrasp {
@@ -312,8 +312,8 @@ TEST_P(PhysicsBackendTest, BlowUpIsReportedAsPhysicsError) {
 }
 
 TEST_P(PhysicsBackendTest, AbsurdForceIsABlowUpReportedAsPhysicsError) {
-  // Fault injection (docs/RELIABILITY.md): 1e6 N on a 0.3 kg box accelerates it past the 20 m/s speed bound
-  // within the first internal step; the engine must notice and stop, naming the body.
+  // Fault injection (docs/RELIABILITY.md): 1e6 N on a 0.3 kg box accelerates it past the 20 m/s
+  // speed bound within the first internal step; the engine must notice and stop, naming the body.
   auto b = make(test::one_object_scene("box5", test::make_pose({0.5, 0.0, 0.025})));
   b->step(0.02);
   b->apply_object_wrench(0, Eigen::Vector3d(0.0, 1e6, 1e6), Eigen::Vector3d::Zero());

@@ -11,8 +11,8 @@
 
 #include "nbvgrasp/backends/simbody_backend.hpp"
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 #include "physics_test_util.hpp"
 

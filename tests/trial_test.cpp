@@ -17,10 +17,10 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/loop/trial.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/replay/session.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 
 namespace nbvgrasp::loop {

@@ -15,11 +15,12 @@ namespace {
 
 // Half-space against triangle mesh with flat arrays. Simbody's own tracker
 // (ContactTracker::HalfSpaceTriangleMesh) descends the mesh's OBB tree through out-of-line
-// accessors on every force evaluation, a large share of a YCB grasp's run time (docs/PERFORMANCE.md).
-// This one keeps each mesh's vertices and the faces around each vertex in arrays built once, leaves
-// a mesh whose bounding sphere is above the surface at once, and otherwise lists the faces with a
-// vertex below the surface: the faces Simbody's tracker lists (a face counts as soon as one vertex
-// is below), in the same order, so the elastic-foundation force is unchanged.
+// accessors on every force evaluation, a large share of a YCB grasp's run time
+// (docs/PERFORMANCE.md). This one keeps each mesh's vertices and the faces around each vertex in
+// arrays built once, leaves a mesh whose bounding sphere is above the surface at once, and
+// otherwise lists the faces with a vertex below the surface: the faces Simbody's tracker lists (a
+// face counts as soon as one vertex is below), in the same order, so the elastic-foundation force
+// is unchanged.
 class FlatHalfSpaceMeshTracker : public SimTK::ContactTracker {
  public:
   using Mesh = SimTK::ContactGeometry::TriangleMesh;

@@ -18,8 +18,8 @@ namespace {
 // Mesh-mesh contact tracker that only visits the contact region. Simbody's own tracker
 // (ContactTracker::TriangleMeshTriangleMesh) classifies every face of both meshes on every force
 // evaluation (a flood fill over the whole mesh plus ray casts; its cost is in docs/PERFORMANCE.md,
-// "Measurements behind the code"); this one finds the intersecting faces by a dual OBB-tree descent as
-// Simbody does, then grows the inside region from them through neighbours whose centroids lie
+// "Measurements behind the code"); this one finds the intersecting faces by a dual OBB-tree descent
+// as Simbody does, then grows the inside region from them through neighbours whose centroids lie
 // inside the other mesh. It misses a component buried without touching the other surface (an object
 // fully inside another), which a valid simulation never reaches. Produces the same
 // TriangleMeshContact, so Simbody's elastic-foundation generator computes the forces unchanged.

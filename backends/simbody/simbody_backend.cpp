@@ -28,12 +28,12 @@
 #include <Simbody.h>
 #include <Eigen/Eigenvalues>
 
+#include "contact_models.hpp"
 #include "nbvgrasp/backends/backend_bodies.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "contact_models.hpp"
 
 namespace nbvgrasp::backends {
 
@@ -133,7 +133,6 @@ SimTK::ContactGeometry::TriangleMesh to_contact_mesh(const TriangleMesh& mesh,
     throw InputError(what + ": Simbody rejected the contact mesh: " + e.what());
   }
 }
-
 
 struct Body {
   BodyInfo info;
@@ -346,11 +345,13 @@ SimbodyBackend::SimbodyBackend(const sim::BackendSetup& setup, const SimbodyOpti
   }
   contact_.setTransitionVelocity(options_.transition_velocity);
   if (options_.local_mesh_tracker)
-    tracker_.adoptContactTracker(simbody_detail::new_local_mesh_mesh_tracker(options_.flat_mesh_trees));
+    tracker_.adoptContactTracker(
+        simbody_detail::new_local_mesh_mesh_tracker(options_.flat_mesh_trees));
   if (options_.flat_half_space_tracker)
     tracker_.adoptContactTracker(simbody_detail::new_flat_half_space_mesh_tracker());
   if (options_.linear_friction)
-    contact_.adoptForceGenerator(simbody_detail::new_foundation_contact_force(cfg_.rolling_friction));
+    contact_.adoptForceGenerator(
+        simbody_detail::new_foundation_contact_force(cfg_.rolling_friction));
 
   // Table: Ground's half-space x > 0 rotated by +pi/2 about y occupies z < 0, outward normal +z.
   table_ = add_body(BodyKind::kTable, "table", -1, matter_.Ground());

@@ -1,7 +1,8 @@
 // A user-defined view policy, registered by name next to the built-in ones and run in one
 // closed-loop trial through the installed nbvgrasp package.
 //
-//   custom_policy [DATA_DIR]   (default: $NBVGRASP_DATA_DIR, else the data/ nbvgrasp was built from)
+//   custom_policy [DATA_DIR]   (default: $NBVGRASP_DATA_DIR, else the data/ nbvgrasp was built
+//   from)
 #include <cstdlib>
 #include <exception>
 #include <iostream>
@@ -70,8 +71,8 @@ int main(int argc, char** argv) {
     options.seed = 1;
     const loop::TrialResult r = loop::run_trial(scene, catalog, robot, config, options);
     std::cout << "policy " << r.policy << " on " << r.scene << ": " << loop::to_string(r.outcome)
-              << " (" << r.outcome_type << ") after " << r.views << " view(s), "
-              << r.search_time() << " s\n";
+              << " (" << r.outcome_type << ") after " << r.views << " view(s), " << r.search_time()
+              << " s\n";
     return r.views >= 1 ? EXIT_SUCCESS : EXIT_FAILURE;
   } catch (const std::exception& e) {
     std::cerr << "custom_policy: " << e.what() << "\n";

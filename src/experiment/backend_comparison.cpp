@@ -15,8 +15,8 @@
 #include "nbvgrasp/grasp/grasp_detector.hpp"
 #include "nbvgrasp/grasp/grasp_filter.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 

@@ -31,8 +31,8 @@ using records::ResultsFile;
 using sim::PhysicsBackend;
 
 // The record of a trial that threw instead of returning one.
-std::string error_line(const ExperimentSpec& spec, const TrialSpec& t, const std::string& scene_name,
-                       const std::string& message) {
+std::string error_line(const ExperimentSpec& spec, const TrialSpec& t,
+                       const std::string& scene_name, const std::string& message) {
   records::ErrorRecord e;
   e.scene = scene_name;
   e.seed = t.seed;
@@ -147,8 +147,8 @@ ExperimentSummary run_experiment(const ExperimentSpec& spec, const ObjectCatalog
       if (options.after_settle)
         topt.after_settle = [&options, &t](PhysicsBackend& b) { options.after_settle(t.key, b); };
       const TrialResult r = run_trial(scene, catalog, robot, t.config, topt);
-      return {records::dump_record(
-                  records::experiment_record(spec.name, t.key, t.sweep, records::trial_result_json(r))),
+      return {records::dump_record(records::experiment_record(spec.name, t.key, t.sweep,
+                                                              records::trial_result_json(r))),
               to_string(r.outcome)};
     } catch (const std::exception& e) {
       return {error_line(spec, t, scene_name, e.what()), "error"};

@@ -16,15 +16,15 @@
 #include "nbvgrasp/loop/arm_reachability.hpp"
 #include "nbvgrasp/loop/map_pictures.hpp"
 #include "nbvgrasp/loop/view_motion.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
 #include "nbvgrasp/planning/view_sampler.hpp"
 #include "nbvgrasp/replay/recording.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/depth_noise.hpp"
 #include "nbvgrasp/sim/image_io.hpp"
-#include "nbvgrasp/physics/grasp_executor.hpp"
-#include "nbvgrasp/physics/physics_backend.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
-#include "nbvgrasp/physics/scene_generator.hpp"
 
 namespace nbvgrasp::loop {
 
@@ -391,8 +391,7 @@ class TrialRunner {
     sim::write_depth_png_mm(record_path(prefix.str() + "_depth.png"), frame.depth);
     sim::write_instance_png(record_path(prefix.str() + "_instance.png"), frame.instance);
     // Strip tile (paper Fig. 7): RGB at half size with detections tinted green.
-    RgbImage tile =
-        strip_tile(frame.rgb, last_detections_, config_.detector.confidence_threshold);
+    RgbImage tile = strip_tile(frame.rgb, last_detections_, config_.detector.confidence_threshold);
     strip_tiles_.push_back(std::move(tile));
   }
 
@@ -402,7 +401,8 @@ class TrialRunner {
     pictures.semantic = &planner_.semantic();
     for (const auto& c : candidates_) pictures.candidates.push_back(c.T_world_camera);
     for (const auto& v : result_.view_records) pictures.views.push_back(v.T_world_camera);
-    if (result_.grasp_executed) pictures.grasp = PictureGrasp{result_.grasp_pose, result_.grasp_width};
+    if (result_.grasp_executed)
+      pictures.grasp = PictureGrasp{result_.grasp_pose, result_.grasp_width};
     pictures.strip_tiles = std::move(strip_tiles_);
     write_map_pictures(options_.record_dir, pictures);
   }

@@ -3,8 +3,8 @@
 #include <algorithm>
 
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/core/registry.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
+#include "nbvgrasp/core/registry.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
 

@@ -135,9 +135,10 @@ nlohmann::ordered_json record_head(const std::string& experiment, const std::str
 
 }  // namespace
 
-nlohmann::ordered_json experiment_record(const std::string& experiment, const std::string& key,
-                                         const std::vector<std::pair<std::string, std::string>>& sweep,
-                                         const nlohmann::ordered_json& trial) {
+nlohmann::ordered_json experiment_record(
+    const std::string& experiment, const std::string& key,
+    const std::vector<std::pair<std::string, std::string>>& sweep,
+    const nlohmann::ordered_json& trial) {
   nlohmann::ordered_json rec = record_head(experiment, key, sweep);
   for (auto it = trial.begin(); it != trial.end(); ++it) rec[it.key()] = it.value();
   return rec;

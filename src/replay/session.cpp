@@ -67,8 +67,7 @@ StepResult Session::process(const LoadedFrame& frame, bool tick) {
     std::vector<perception::Detection> target;
     for (const auto& d : frame.detections)
       if (d.class_name == setup_.target_class) target.push_back(d);
-    RgbImage tile =
-        loop::strip_tile(rgb, target, setup_.config.detector.confidence_threshold);
+    RgbImage tile = loop::strip_tile(rgb, target, setup_.config.detector.confidence_threshold);
     if (strip_tiles_.empty() ||
         (strip_tiles_.front().width == tile.width && strip_tiles_.front().height == tile.height))
       strip_tiles_.push_back(std::move(tile));
@@ -140,7 +139,8 @@ void Session::write_pictures(const std::string& dir) const {
   pictures.semantic = &pipeline_.semantic();
   for (const auto& c : pipeline_.candidates()) pictures.candidates.push_back(c.T_world_camera);
   pictures.views = tick_poses_;
-  if (decided_grasp_) pictures.grasp = loop::PictureGrasp{decided_grasp_->pose, decided_grasp_->width};
+  if (decided_grasp_)
+    pictures.grasp = loop::PictureGrasp{decided_grasp_->pose, decided_grasp_->width};
   pictures.strip_tiles = strip_tiles_;
   loop::write_map_pictures(dir, pictures);
 }

@@ -5,8 +5,8 @@
 #include <vector>
 
 #include "nbvgrasp/core/errors.hpp"
-#include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::backends {
 

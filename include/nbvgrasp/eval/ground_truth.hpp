@@ -59,9 +59,10 @@ class MeshQuery {
 };
 
 /// MeshQuery objects shared by address: building the trees of a large mesh is costly
-/// (docs/PERFORMANCE.md, "Measurements behind the code"), so callers that evaluate many scenes over the same catalog meshes (scene generation, experiments)
-/// keep one cache. Keyed by the TriangleMesh's address: the meshes must stay alive and unchanged
-/// while the cache is used (ObjectCatalog's cached meshes do). Thread safe.
+/// (docs/PERFORMANCE.md, "Measurements behind the code"), so callers that evaluate many scenes over
+/// the same catalog meshes (scene generation, experiments) keep one cache. Keyed by the
+/// TriangleMesh's address: the meshes must stay alive and unchanged while the cache is used
+/// (ObjectCatalog's cached meshes do). Thread safe.
 class MeshQueryCache {
  public:
   std::shared_ptr<const MeshQuery> get(const TriangleMesh& mesh);

@@ -112,9 +112,10 @@ nlohmann::json box_json(const VoxelBox& box);
 
 /// One line of an experiment's results file: the experiment name, the trial key and its sweep
 /// values, then the trial record's fields.
-nlohmann::ordered_json experiment_record(const std::string& experiment, const std::string& key,
-                                         const std::vector<std::pair<std::string, std::string>>& sweep,
-                                         const nlohmann::ordered_json& trial);
+nlohmann::ordered_json experiment_record(
+    const std::string& experiment, const std::string& key,
+    const std::vector<std::pair<std::string, std::string>>& sweep,
+    const nlohmann::ordered_json& trial);
 
 /// The line of a trial that threw instead of returning a record (outcome "error"): kept so that the
 /// failure shows in the report and a rerun does not retry it silently.
