@@ -5,6 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/check-format.sh
+bash scripts/check-deps.sh
 bash scripts/build.sh
 bash scripts/example.sh
 jobs="$(nproc 2>/dev/null || echo 2)"
