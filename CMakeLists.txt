@@ -18,6 +18,10 @@ option(NBVGRASP_WITH_SIMBODY "Build the Simbody physics backend (libsimbody-dev)
 # Without it, calib reads and writes calibration files only: no `calibrate` command (Ceres, OpenCV
 # calib3d and aruco are not needed).
 option(NBVGRASP_WITH_CALIB "Build the hand-eye calibration solvers and `nbvgrasp calibrate`" ON)
+# CGAL ground truth (eval). The scene generator's occlusion test, the trial's ground truth and
+# everything above them need it: without it only the libraries up to physics and the engines are
+# built (no loop, experiment, replay, CLI, tests or benchmarks).
+option(NBVGRASP_WITH_EVAL "Build the CGAL ground truth (eval) and everything that needs it" ON)
 option(NBVGRASP_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
 option(NBVGRASP_WITH_OPEN3D "Compare TSDF integration against Open3D in the benchmarks" OFF)
 # The `vgn` grasp detector runs VGN's network on LibTorch (Debian: libtorch-dev). AUTO builds it when
@@ -54,11 +58,14 @@ if(NBVGRASP_WITH_CALIB)
   find_package(Ceres 2.1 REQUIRED)
 endif()
 find_package(OpenCV 4.6 REQUIRED COMPONENTS ${NBVGRASP_OPENCV_COMPONENTS})
-find_package(CGAL REQUIRED)
+if(NBVGRASP_WITH_EVAL)
+  find_package(CGAL REQUIRED)
+endif()
 if(NBVGRASP_WITH_SIMBODY)
   find_package(Simbody REQUIRED)
 endif()
-message(STATUS "nbvgrasp: Simbody backend: ${NBVGRASP_WITH_SIMBODY}; calibration solvers: ${NBVGRASP_WITH_CALIB}")
+message(STATUS "nbvgrasp: Simbody backend: ${NBVGRASP_WITH_SIMBODY}; calibration solvers: "
+               "${NBVGRASP_WITH_CALIB}; ground truth and the loop: ${NBVGRASP_WITH_EVAL}")
 find_package(TBB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
@@ -115,7 +122,14 @@ endfunction()
 
 add_subdirectory(src)
 add_subdirectory(backends)
-add_subdirectory(cli)
+if(NOT NBVGRASP_WITH_EVAL)
+  # The libraries up to physics and the engines only (see NBVGRASP_WITH_EVAL above).
+  set(NBVGRASP_BUILD_TESTS OFF)
+  set(NBVGRASP_BUILD_BENCHMARKS OFF)
+  set(NBVGRASP_BUILD_FUZZERS OFF)
+else()
+  add_subdirectory(cli)
+endif()
 
 if(NBVGRASP_BUILD_TESTS)
   enable_testing()
@@ -132,7 +146,9 @@ endif()
 # (find_package(nbvgrasp) -> nbvgrasp::<module> targets; examples/custom_policy uses it).
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/nbvgrasp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS nbvgrasp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET nbvgrasp)
+  install(TARGETS nbvgrasp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 set(NBVGRASP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/nbvgrasp)
 install(EXPORT nbvgraspTargets NAMESPACE nbvgrasp:: DESTINATION ${NBVGRASP_CMAKE_DIR})
 configure_package_config_file(cmake/nbvgraspConfig.cmake.in
