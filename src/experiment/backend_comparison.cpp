@@ -16,6 +16,7 @@
 #include "nbvgrasp/grasp/grasp_filter.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 #include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/records/trial_record.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
 #include "nbvgrasp/sim/scene.hpp"
@@ -35,13 +36,6 @@ nlohmann::ordered_json stats_json(const SampleStats& s) {
   j["median"] = s.median;
   j["max"] = s.max;
   return j;
-}
-
-nlohmann::ordered_json pose_json(const Pose& T) {
-  const Eigen::Vector4d q = quat_xyzw(T);
-  return nlohmann::ordered_json{
-      {"position", {T.translation().x(), T.translation().y(), T.translation().z()}},
-      {"quaternion", {q[0], q[1], q[2], q[3]}}};
 }
 
 std::string fixed(double v, int digits) {
@@ -150,12 +144,12 @@ std::string comparison_to_json(const GraspComparison& c) {
   j["scene_file"] = c.scene_file;
   j["grasp_index"] = c.grasp_index;
   j["target_index"] = c.target_index;
-  j["grasp"] = pose_json(c.grasp.pose);
+  j["grasp"] = records::pose_json(c.grasp.pose);
   j["grasp"]["width"] = c.grasp.width;
   j["grasp"]["quality"] = c.grasp.quality;
   nlohmann::ordered_json runs = nlohmann::ordered_json::object();
   for (const EngineRun& r : c.runs) {
-    nlohmann::ordered_json run = nlohmann::ordered_json::parse(grasp_outcome_to_json(r.outcome));
+    nlohmann::ordered_json run = records::grasp_outcome_json(r.outcome);
     run["settle_displacement"] = r.settle_displacement;
     run["wall_time"] = r.wall_time;
     runs[r.backend] = run;

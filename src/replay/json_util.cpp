@@ -107,12 +107,6 @@ Pose pose_from_json(const json& j, const std::string& where) {
 
 json pose_to_json(const Pose& pose) { return {{"matrix", pose_matrix(pose)}}; }
 
-json pose_to_readable_json(const Pose& pose) {
-  const Eigen::Vector4d q = quat_xyzw(pose);
-  const Eigen::Vector3d p = pose.translation();
-  return {{"position", {p.x(), p.y(), p.z()}}, {"quaternion", {q[0], q[1], q[2], q[3]}}};
-}
-
 VoxelBox box_from_json(const json& j, const std::string& where) {
   if (!j.is_object()) throw InputError(where + ": expected {\"lo\": [i, j, k], \"hi\": [i, j, k]}");
   check_keys(j, where, {"lo", "hi", "voxels"});

@@ -27,8 +27,6 @@ std::vector<double> get_numbers(const nlohmann::json& j, const char* key, const 
 Pose pose_from_json(const nlohmann::json& j, const std::string& where);
 /// {"matrix": [...]}: exact through JSON's shortest round-trip numbers.
 nlohmann::json pose_to_json(const Pose& pose);
-/// {"position", "quaternion"} for people and clients (quaternion x, y, z, w with w >= 0).
-nlohmann::json pose_to_readable_json(const Pose& pose);
 std::vector<double> pose_matrix(const Pose& pose);
 Pose pose_from_matrix(const std::vector<double>& m, const std::string& what);
 

@@ -16,6 +16,7 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/loop/arm_reachability.hpp"
 #include "nbvgrasp/loop/map_pictures.hpp"
+#include "nbvgrasp/records/trial_record.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::replay {
@@ -31,7 +32,7 @@ std::string hex(std::uint64_t v) {
 }
 
 ordered_json grasp_json(const grasp::Grasp& g) {
-  ordered_json j = detail::pose_to_readable_json(g.pose);
+  ordered_json j = records::pose_json(g.pose);
   j["width"] = g.width;
   j["quality"] = g.quality;
   return j;
@@ -83,7 +84,7 @@ std::string Session::to_json(const StepResult& step, const std::string& id, doub
   j["id"] = id;
   j["timestamp"] = timestamp;
   j["tick"] = step.tick.has_value();
-  j["camera"] = detail::pose_to_readable_json(step.T_base_camera);
+  j["camera"] = records::pose_json(step.T_base_camera);
   const FrameReport& m = step.map;
   j["detections"] = {
       {"given", m.detections}, {"target", m.target_detections}, {"fused", m.fused_detections}};
@@ -110,7 +111,7 @@ std::string Session::to_json(const StepResult& step, const std::string& id, doub
     tj["gains"] = gains;
     if (t.chosen >= 0) {
       const auto& c = cands[static_cast<std::size_t>(t.chosen)];
-      ordered_json nv = detail::pose_to_readable_json(c.T_world_camera);
+      ordered_json nv = records::pose_json(c.T_world_camera);
       nv["candidate"] = c.index;
       nv["q"] = std::vector<double>(c.q.data(), c.q.data() + 7);
       tj["next_view"] = nv;
