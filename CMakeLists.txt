@@ -13,6 +13,15 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(NBVGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Engines and heavy optional parts. Without Simbody only the `ode` engine is registered.
+option(NBVGRASP_WITH_SIMBODY "Build the Simbody physics backend (libsimbody-dev)" ON)
+# Without it, calib reads and writes calibration files only: no `calibrate` command (Ceres, OpenCV
+# calib3d and aruco are not needed).
+option(NBVGRASP_WITH_CALIB "Build the hand-eye calibration solvers and `nbvgrasp calibrate`" ON)
+# CGAL ground truth (eval). The scene generator's occlusion test, the trial's ground truth and
+# everything above them need it: without it only the libraries up to physics and the engines are
+# built (no loop, experiment, replay, CLI, tests or benchmarks).
+option(NBVGRASP_WITH_EVAL "Build the CGAL ground truth (eval) and everything that needs it" ON)
 option(NBVGRASP_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
 option(NBVGRASP_WITH_OPEN3D "Compare TSDF integration against Open3D in the benchmarks" OFF)
 # The `vgn` grasp detector runs VGN's network on LibTorch (Debian: libtorch-dev). AUTO builds it when
@@ -43,10 +52,20 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
-find_package(CGAL REQUIRED)
-find_package(Ceres 2.1 REQUIRED)
-find_package(Simbody REQUIRED)
+set(NBVGRASP_OPENCV_COMPONENTS core imgproc imgcodecs)
+if(NBVGRASP_WITH_CALIB)
+  list(APPEND NBVGRASP_OPENCV_COMPONENTS calib3d aruco)
+  find_package(Ceres 2.1 REQUIRED)
+endif()
+find_package(OpenCV 4.6 REQUIRED COMPONENTS ${NBVGRASP_OPENCV_COMPONENTS})
+if(NBVGRASP_WITH_EVAL)
+  find_package(CGAL REQUIRED)
+endif()
+if(NBVGRASP_WITH_SIMBODY)
+  find_package(Simbody REQUIRED)
+endif()
+message(STATUS "nbvgrasp: Simbody backend: ${NBVGRASP_WITH_SIMBODY}; calibration solvers: "
+               "${NBVGRASP_WITH_CALIB}; ground truth and the loop: ${NBVGRASP_WITH_EVAL}")
 find_package(TBB REQUIRED)
 # The learned grasp quality (grasp::GraspQualityModel; Debian: libxgboost-dev), C API only, headers only
 # inside src/grasp/grasp_quality_model.cpp. Not find_package(xgboost): Debian's xgboost-config.cmake also
@@ -93,18 +112,39 @@ function(nbvgrasp_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
 endfunction()
 
-# nbvgrasp_add_module(<name> SOURCES ... DEPS ... PRIVATE_DEPS ...) -> library nbvgrasp_<name>.
+include(GNUInstallDirs)
+
+# nbvgrasp_install_library(<target> <export name>): installed as a static library and exported as
+# nbvgrasp::<export name> (nbvgraspConfig.cmake); usable as that name inside this build too.
+function(nbvgrasp_install_library target export_name)
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${export_name})
+  add_library(nbvgrasp::${export_name} ALIAS ${target})
+  install(TARGETS ${target} EXPORT nbvgraspTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endfunction()
+
+# nbvgrasp_add_module(<name> SOURCES ... DEPS ... PRIVATE_DEPS ...) -> library nbvgrasp_<name>,
+# exported as nbvgrasp::<name>. DEPS are the modules (and libraries) it may include; the
+# dependency order of docs/DESIGN.md section 1 is what these lists say.
 function(nbvgrasp_add_module name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(nbvgrasp_${name} STATIC ${ARG_SOURCES})
-  target_include_directories(nbvgrasp_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(nbvgrasp_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(nbvgrasp_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   nbvgrasp_warnings(nbvgrasp_${name})
+  nbvgrasp_install_library(nbvgrasp_${name} ${name})
 endfunction()
 
 add_subdirectory(src)
 add_subdirectory(backends)
-add_subdirectory(cli)
+if(NOT NBVGRASP_WITH_EVAL)
+  # The libraries up to physics and the engines only (see NBVGRASP_WITH_EVAL above).
+  set(NBVGRASP_BUILD_TESTS OFF)
+  set(NBVGRASP_BUILD_BENCHMARKS OFF)
+  set(NBVGRASP_BUILD_FUZZERS OFF)
+else()
+  add_subdirectory(cli)
+endif()
 
 if(NBVGRASP_BUILD_TESTS)
   enable_testing()
@@ -116,3 +156,21 @@ endif()
 if(NBVGRASP_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
 endif()
+
+# Installation: headers, the static libraries, the `nbvgrasp` executable and a CMake package
+# (find_package(nbvgrasp) -> nbvgrasp::<module> targets; examples/custom_policy uses it).
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/nbvgrasp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+if(TARGET nbvgrasp)
+  install(TARGETS nbvgrasp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+set(NBVGRASP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/nbvgrasp)
+install(EXPORT nbvgraspTargets NAMESPACE nbvgrasp:: DESTINATION ${NBVGRASP_CMAKE_DIR})
+configure_package_config_file(cmake/nbvgraspConfig.cmake.in
+                              ${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfig.cmake
+                              INSTALL_DESTINATION ${NBVGRASP_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/nbvgraspConfigVersion.cmake
+        DESTINATION ${NBVGRASP_CMAKE_DIR})

@@ -11,10 +11,10 @@
 
 #include "commands.hpp"
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/experiment/grasp_model_report.hpp"
 #include "nbvgrasp/grasp/grasp_dataset.hpp"
 #include "nbvgrasp/grasp/grasp_quality_metrics.hpp"
 #include "nbvgrasp/grasp/grasp_quality_model.hpp"
-#include "nbvgrasp/sim/grasp_model_report.hpp"
 
 namespace nbvgrasp::cli {
 namespace {
@@ -69,16 +69,17 @@ void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
   const std::vector<grasp::ScorerMetrics> scorers = {
       grasp::evaluate_scorer("model", predicted, data),
       grasp::evaluate_scorer("analytic", data.analytic_quality, data)};
-  sim::GraspModelReportInfo info;
+  experiment::GraspModelReportInfo info;
   info.model_path = o.model;
   info.data_dirs = o.data;
   info.engine = o.engine;
-  sim::write_grasp_model_report(scorers, info, o.out);
+  experiment::write_grasp_model_report(scorers, info, o.out);
   if (g.json) {
-    std::cout << nlohmann::json::parse(sim::grasp_model_metrics_json(scorers, info)).dump() << "\n";
+    std::cout << nlohmann::json::parse(experiment::grasp_model_metrics_json(scorers, info)).dump()
+              << "\n";
   } else {
-    std::cout << sim::grasp_model_summary_markdown(scorers, info) << "\ngrasp-model eval: wrote "
-              << o.out << "/{metrics.json,summary.md,"
+    std::cout << experiment::grasp_model_summary_markdown(scorers, info)
+              << "\ngrasp-model eval: wrote " << o.out << "/{metrics.json,summary.md,"
               << "reliability.png}\n";
   }
 }

@@ -20,13 +20,13 @@
 #include "nbvgrasp/eval/ground_truth.hpp"
 #include "nbvgrasp/grasp/learned_detector.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
+#include "nbvgrasp/physics/physics_backend.hpp"
+#include "nbvgrasp/physics/scene_generator.hpp"
+#include "nbvgrasp/records/results_file.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
-#include "nbvgrasp/sim/grasp_executor.hpp"
-#include "nbvgrasp/sim/physics_backend.hpp"
-#include "nbvgrasp/sim/results_file.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
 #include "nbvgrasp/sim/scene.hpp"
-#include "nbvgrasp/sim/scene_generator.hpp"
 #include "worker_processes.hpp"
 
 namespace nbvgrasp::experiment {
@@ -338,7 +338,7 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
   // block without its last line) is cut off and its scene labelled again.
   std::set<std::string> done;
   {
-    const sim::ResultsFile existing = sim::read_results_file(file);
+    const records::ResultsFile existing = records::read_results_file(file);
     std::size_t offset = 0, complete = 0;
     for (const std::string& line : existing.lines) {
       offset += line.size() + 1;

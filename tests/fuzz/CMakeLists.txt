@@ -9,10 +9,8 @@ add_library(nbvgrasp_fuzz_scene STATIC ${NBVGRASP_SRC}/sim/scene.cpp)
 target_link_libraries(nbvgrasp_fuzz_scene PUBLIC nbvgrasp_core PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(nbvgrasp_fuzz_calib STATIC ${NBVGRASP_SRC}/calib/recording.cpp ${NBVGRASP_SRC}/calib/yaml_util.cpp
-                                       ${NBVGRASP_SRC}/calib/calibration_io.cpp)
+                                       ${NBVGRASP_SRC}/calib/calibration_io.cpp ${NBVGRASP_SRC}/calib/hand_eye_method.cpp)
 target_link_libraries(nbvgrasp_fuzz_calib PUBLIC nbvgrasp_core ${NBVGRASP_YAML_TARGET})
-# calibration_io.cpp's writer names hand_eye.cpp (OpenCV calib3d); only its loader is fuzzed, and
-# section garbage collection (lld) drops the writer.
 target_compile_options(nbvgrasp_fuzz_calib PRIVATE -ffunction-sections -fdata-sections)
 
 add_library(nbvgrasp_fuzz_perception STATIC ${NBVGRASP_SRC}/perception/detector.cpp)
@@ -20,7 +18,7 @@ target_link_libraries(nbvgrasp_fuzz_perception PUBLIC nbvgrasp_core
                       PRIVATE opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 # The report and its JSONL reader (results_file.cpp), without the experiment runner.
-add_library(nbvgrasp_fuzz_report STATIC ${NBVGRASP_SRC}/sim/report.cpp ${NBVGRASP_SRC}/sim/results_file.cpp)
+add_library(nbvgrasp_fuzz_report STATIC ${NBVGRASP_SRC}/records/report.cpp ${NBVGRASP_SRC}/records/results_file.cpp)
 target_link_libraries(nbvgrasp_fuzz_report PUBLIC nbvgrasp_core
                       PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc
                               opencv_imgcodecs)
@@ -32,7 +30,7 @@ target_link_libraries(nbvgrasp_fuzz_meshprep PUBLIC nbvgrasp_core PRIVATE CGAL::
 
 # The recording and TUM readers without the pipeline (the serve target links the full library).
 add_library(nbvgrasp_fuzz_replay STATIC ${NBVGRASP_SRC}/replay/recording.cpp ${NBVGRASP_SRC}/replay/json_util.cpp
-                                        ${NBVGRASP_SRC}/replay/image_codec.cpp)
+                                        ${NBVGRASP_SRC}/replay/image_codec.cpp ${NBVGRASP_SRC}/sim/image_io.cpp)
 target_link_libraries(nbvgrasp_fuzz_replay PUBLIC nbvgrasp_core nbvgrasp_fuzz_calib nbvgrasp_fuzz_perception
                       PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
 target_compile_options(nbvgrasp_fuzz_replay PRIVATE -ffunction-sections -fdata-sections)

@@ -10,7 +10,7 @@
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/experiment/experiment.hpp"
 #include "nbvgrasp/grasp/grasp.hpp"
-#include "nbvgrasp/sim/grasp_executor.hpp"
+#include "nbvgrasp/physics/grasp_executor.hpp"
 
 namespace nbvgrasp {
 class ObjectCatalog;

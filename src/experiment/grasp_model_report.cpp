@@ -1,4 +1,4 @@
-#include "nbvgrasp/sim/grasp_model_report.hpp"
+#include "nbvgrasp/experiment/grasp_model_report.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -15,7 +15,7 @@
 
 #include "nbvgrasp/core/errors.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::experiment {
 namespace {
 
 using json = nlohmann::ordered_json;
@@ -34,7 +34,7 @@ void write_text(const std::string& path, const std::string& text) {
   if (!out) throw InputError(path + ": cannot write");
 }
 
-// Same look as the experiment report's plots (src/sim/report.cpp); colours are BGR.
+// Same look as the experiment report's plots (src/records/report.cpp); colours are BGR.
 const cv::Scalar kWhite(255, 255, 255), kBlack(0, 0, 0), kGrid(220, 220, 220), kText(40, 40, 40);
 const cv::Scalar kPalette[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214}};
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
@@ -150,4 +150,4 @@ void write_grasp_model_report(const std::vector<grasp::ScorerMetrics>& scorers,
   plot_reliability(scorers, (d / "reliability.png").string());
 }
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::experiment

@@ -5,7 +5,7 @@
 
 #include "nbvgrasp/grasp/grasp_quality_metrics.hpp"
 
-namespace nbvgrasp::sim {
+namespace nbvgrasp::experiment {
 
 /// What `nbvgrasp grasp-model eval` evaluated, for the report's header.
 struct GraspModelReportInfo {
@@ -30,4 +30,4 @@ std::string grasp_model_summary_markdown(const std::vector<grasp::ScorerMetrics>
                                          const GraspModelReportInfo& info);
 void plot_reliability(const std::vector<grasp::ScorerMetrics>& scorers, const std::string& path);
 
-}  // namespace nbvgrasp::sim
+}  // namespace nbvgrasp::experiment
