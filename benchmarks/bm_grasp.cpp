@@ -21,6 +21,7 @@
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/grasp/antipodal_detector.hpp"
+#include "nbvgrasp/grasp/grasp_detector.hpp"
 #include "nbvgrasp/grasp/grasp_filter.hpp"
 #include "nbvgrasp/grasp/vgn_detector.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
@@ -75,6 +76,24 @@ void BM_DetectGrasps(benchmark::State& state) {
   state.counters["hand_checks"] = static_cast<double>(s.collision_checked);
 }
 BENCHMARK(BM_DetectGrasps)->Arg(3)->Arg(6)->Unit(benchmark::kMillisecond);
+
+// The `learned` detector as trials make it (the shipped model): candidates, features, one batch
+// prediction, NMS and the descent check.
+void BM_LearnedDetect(benchmark::State& state) {
+  const auto tsdf = ycb_map(static_cast<int>(state.range(0)));
+  grasp::register_builtin_grasp_detectors();
+  GraspConfig config;
+  config.detector = "learned";
+  auto detector = grasp::make_grasp_detector("learned", config);
+  std::size_t grasps = 0;
+  for (auto _ : state) {
+    const auto out = detector->detect(*tsdf);
+    grasps = out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["grasps"] = static_cast<double>(grasps);
+}
+BENCHMARK(BM_LearnedDetect)->Arg(3)->Arg(6)->Unit(benchmark::kMillisecond);
 
 // Filter (eq. 6) and stability window over one view's output: negligible next to detection.
 void BM_FilterAndStability(benchmark::State& state) {

@@ -261,6 +261,10 @@ std::string tiny_spec_text() {
          "  planner.max_views: 6\n"
          "  planner.num_candidates: 16\n"
          "  execution.hold_time: 0.2\n"
+         // The runner tests need trials of a known, not too short length (the kill test lands
+         // its kills inside trials); the analytic detector rarely finds a grasp on these scenes,
+         // so the random policy's trials run to the view budget.
+         "  grasp.detector: antipodal\n"
          "policies: [initial, top, random]\n"
          "scenes:\n"
          "  files: [" +
