@@ -23,7 +23,8 @@ std::vector<std::pair<std::string, std::size_t>> LearnedDetector::diagnostics() 
   return diagnostics_;
 }
 
-std::vector<GraspCandidate> LearnedDetector::candidates(const perception::TsdfVolume& tsdf) {
+std::vector<GraspCandidate> LearnedDetector::candidates(const perception::TsdfVolume& tsdf,
+                                                        bool with_analytic) {
   const detail::FeatureEvaluator ev(options_, tsdf);
   const AntipodalOptions& s = options_.sampler;
   const auto points = detail::surface_points(ev.analytic().field(), s.surface_block,
@@ -33,7 +34,7 @@ std::vector<GraspCandidate> LearnedDetector::candidates(const perception::TsdfVo
   for (detail::Candidate cand : detail::generate_candidates(s, points, tsdf.grid().voxel_size())) {
     cand.closing = detail::canonical_closing(cand.closing);
     GraspCandidate c;
-    const CertainRejection r = ev.evaluate(cand, &c);
+    const CertainRejection r = ev.evaluate(cand, &c, with_analytic);
     ++counts[static_cast<int>(r)];
     if (r == CertainRejection::kNone) out.push_back(c);
   }
@@ -55,7 +56,7 @@ GraspCandidate evaluate_learned_candidate(const perception::TsdfVolume& tsdf,
   GraspCandidate c;
   const detail::Candidate cand{T_world_grasp.translation(), T_world_grasp.linear().col(2),
                                T_world_grasp.linear().col(1)};
-  CertainRejection r = ev.evaluate(cand, &c);
+  CertainRejection r = ev.evaluate(cand, &c, true);
   if (r == CertainRejection::kNone && options.check_descent && !ev.descent_clear(c.grasp))
     r = CertainRejection::kDescent;
   if (rejection) *rejection = r;

@@ -14,7 +14,7 @@ std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
     throw InputError(
         "learned detector: no quality model loaded (grasp.quality_model; train one "
         "with `nbvgrasp grasp-model train`)");
-  std::vector<GraspCandidate> cands = candidates(tsdf);
+  std::vector<GraspCandidate> cands = candidates(tsdf, false);
   if (model_->feature_names() != grasp_feature_names())
     throw InputError("learned detector: the model '" + model_->path() +
                      "' was trained on other features than this build computes; retrain it");

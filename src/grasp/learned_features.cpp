@@ -136,7 +136,8 @@ FeatureEvaluator::Counts FeatureEvaluator::count_states(const std::vector<Eigen:
   return n;
 }
 
-CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidate* out) const {
+CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidate* out,
+                                            bool with_analytic) const {
   const AntipodalOptions& s = o_.sampler;
   const HandModel& hand = s.hand;
   const MapField& f = analytic_.field();
@@ -290,6 +291,7 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   v[i++] = clip(grad, 0.0, 1000.0);
   assert(i == kGraspFeatureCount);
 
+  if (!with_analytic) return CertainRejection::kNone;
   // The analytic verdict of the same closing line, for comparison.
   GraspEvaluation e;
   if (analytic_.score(cand, &e)) {

@@ -20,7 +20,9 @@ class FeatureEvaluator {
   const Evaluator& analytic() const { return analytic_; }
 
   /// Features of the closing line; returns the certain rejection (kNone: *out is filled).
-  CertainRejection evaluate(const Candidate& cand, GraspCandidate* out) const;
+  /// `with_analytic`: also the analytic detector's verdict (costly: its hand check at full
+  /// resolution; only grasp data and diagnostics need it).
+  CertainRejection evaluate(const Candidate& cand, GraspCandidate* out, bool with_analytic) const;
 
   /// The descent check on an accepted grasp: the open hand at the pregrasp swept up to the transit
   /// height must stay `approach_margin` away from observed occupied space.

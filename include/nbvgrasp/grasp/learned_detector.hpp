@@ -55,7 +55,10 @@ class LearnedDetector : public GraspDetector {
 
   /// Every candidate that passes the certain rejections, with features and the analytic verdict,
   /// in generation order (the grasp-data generator labels these). No descent check.
-  std::vector<GraspCandidate> candidates(const perception::TsdfVolume& tsdf);
+  /// `with_analytic`: fill analytic_quality / analytic_rejection (the grasp-data generator's
+  /// baseline; several times the cost of the features).
+  std::vector<GraspCandidate> candidates(const perception::TsdfVolume& tsdf,
+                                         bool with_analytic = true);
 
   std::vector<Grasp> detect(const perception::TsdfVolume& tsdf) override;
   std::string name() const override { return "learned"; }
