@@ -87,6 +87,41 @@ class Evaluator {
 
   const MapField& field() const { return field_; }
 
+  // Observed fraction of the closing region between the pads of a grasp at `c` (grasp axes x, y
+  // = closing, a = approach) of opening `width`.
+  double observed_closing_fraction(const Eigen::Vector3d& c, const Eigen::Vector3d& x,
+                                   const Eigen::Vector3d& y, const Eigen::Vector3d& a,
+                                   double width) const {
+    const HandModel& hand = o_.hand;
+    const double half = 0.5 * width;
+    const int ny = std::max(2, static_cast<int>(std::ceil(width / h_)) + 1);
+    int total = 0, seen = 0;
+    for (int i = -1; i <= 1; ++i)
+      for (int k = -1; k <= 1; ++k)
+        for (int j = 0; j < ny; ++j) {
+          const double s = -half + width * j / (ny - 1);
+          const Eigen::Vector3d p =
+              c + s * y + i * hand.pad_half_x * x + (hand.pad_center_z + k * hand.pad_half_z) * a;
+          ++total;
+          if (field_.observed(p)) ++seen;
+        }
+    return static_cast<double>(seen) / total;
+  }
+
+  // Fraction of the pad samples of the finger at `contact` (side 0: the -y finger, pushing along
+  // +y) with material (or hidden interior) within contact_tolerance behind them.
+  double pad_support(const Eigen::Vector3d& contact, const Eigen::Vector3d& x,
+                     const Eigen::Vector3d& y, const Eigen::Vector3d& a, int side) const {
+    const Eigen::Vector3d inward = (side == 0 ? 1.0 : -1.0) * y;
+    double supported = 0.0;
+    for (const auto& [ox, oz] : pad_offsets_) {
+      const double v =
+          field_.value_inside(contact + ox * x + oz * a + o_.contact_tolerance * inward);
+      if (v <= 0.0) supported += 1.0;
+    }
+    return supported / static_cast<double>(pad_offsets_.size());
+  }
+
   // Lowest point of the hand (open, swept along the approach) minus the allowed height; < 0
   // collides.
   double table_margin(const Eigen::Vector3d& c, const Eigen::Matrix3d& R) const {
@@ -175,7 +210,6 @@ class Evaluator {
     }
     if (!contact_checks(pose0, cand.point, s_minus, s_plus, e)) return false;
     const double width = e->grasp.width;
-    const double half = 0.5 * width;
     const Eigen::Vector3d c = e->grasp.position();
     // Contact normals: the mean gradient over the pad footprint on the contact plane (the pad
     // touches a patch, and a point gradient of a 7.5 mm grid is noisy near edges).
@@ -242,36 +276,14 @@ class Evaluator {
       return false;
     }
     // Pad support: material (or hidden interior) within contact_tolerance behind each pad sample.
-    double supported[2] = {0.0, 0.0};
-    for (int i = 0; i < 2; ++i) {
-      const Eigen::Vector3d inward = (i == 0 ? 1.0 : -1.0) * y;
-      for (const auto& [ox, oz] : pad_offsets_) {
-        const double v =
-            field_.value_inside(e->contacts[i] + ox * x + oz * a + o_.contact_tolerance * inward);
-        if (v <= 0.0) supported[i] += 1.0;
-      }
-      supported[i] /= static_cast<double>(pad_offsets_.size());
-    }
+    const double supported[2] = {pad_support(e->contacts[0], x, y, a, 0),
+                                 pad_support(e->contacts[1], x, y, a, 1)};
     e->terms.support = std::sqrt(supported[0] * supported[1]);
     if (!(e->terms.support > 0.0)) {
       e->rejection = GraspRejection::kNoContact;
       return false;
     }
-    // Observed fraction of the closing region between the pads.
-    {
-      const int ny = std::max(2, static_cast<int>(std::ceil(width / h_)) + 1);
-      int total = 0, seen = 0;
-      for (int i = -1; i <= 1; ++i)
-        for (int k = -1; k <= 1; ++k)
-          for (int j = 0; j < ny; ++j) {
-            const double s = -half + width * j / (ny - 1);
-            const Eigen::Vector3d p =
-                c + s * y + i * hand.pad_half_x * x + (hand.pad_center_z + k * hand.pad_half_z) * a;
-            ++total;
-            if (field_.observed(p)) ++seen;
-          }
-      e->terms.observed = static_cast<double>(seen) / total;
-    }
+    e->terms.observed = observed_closing_fraction(c, x, y, a, width);
     // Width margin.
     {
       const double upper = std::clamp((w_hi - width) / o_.width_ramp, 0.0, 1.0);

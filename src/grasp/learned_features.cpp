@@ -114,12 +114,9 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
     descent_.push_back(box_lattice(box, spacing));
   }
   for (int i = -1; i <= 1; ++i)
-    for (int k = -1; k <= 1; ++k) {
-      pad_offsets_.emplace_back(0.9 * i * hand.pad_half_x,
-                                hand.pad_center_z + 0.9 * k * hand.pad_half_z);
+    for (int k = -1; k <= 1; ++k)
       normal_offsets_.emplace_back(0.6 * i * hand.pad_half_x,
                                    hand.pad_center_z + 0.6 * k * hand.pad_half_z);
-    }
 }
 
 FeatureEvaluator::Counts FeatureEvaluator::count_states(const std::vector<Eigen::Vector3d>& lattice,
@@ -223,27 +220,9 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   const double mu2 = s.friction_coefficient * s.friction_coefficient;
   const double q_anti =
       std::sqrt(std::max(0.0, 1.0 - tan2[0] / mu2) * std::max(0.0, 1.0 - tan2[1] / mu2));
-  double support[2] = {0.0, 0.0};
-  for (int i = 0; i < 2; ++i) {
-    const Eigen::Vector3d inward = (i == 0 ? 1.0 : -1.0) * y;
-    for (const auto& [ox, oz] : pad_offsets_)
-      if (f.value_inside(contacts[i] + ox * x + oz * a + s.contact_tolerance * inward) <= 0.0)
-        support[i] += 1.0;
-    support[i] /= static_cast<double>(pad_offsets_.size());
-  }
-  int seen = 0, total = 0;
-  {
-    const int ny = std::max(2, static_cast<int>(std::ceil(width / h_)) + 1);
-    for (int i = -1; i <= 1; ++i)
-      for (int k = -1; k <= 1; ++k)
-        for (int j = 0; j < ny; ++j) {
-          const double t = -half + width * j / (ny - 1);
-          const Eigen::Vector3d p =
-              c + t * y + i * hand.pad_half_x * x + (hand.pad_center_z + k * hand.pad_half_z) * a;
-          ++total;
-          if (f.observed(p)) ++seen;
-        }
-  }
+  const double support[2] = {analytic_.pad_support(contacts[0], x, y, a, 0),
+                             analytic_.pad_support(contacts[1], x, y, a, 1)};
+  const double observed = analytic_.observed_closing_fraction(c, x, y, a, width);
   const int contacts_observed = (f.observed(contacts[0] + 0.5 * h_ * y) ? 1 : 0) +
                                 (f.observed(contacts[1] - 0.5 * h_ * y) ? 1 : 0);
   double depth = 0.0;
@@ -275,7 +254,7 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   v[i++] = clip(std::max(tan2[0], tan2[1]), 0.0, 100.0);
   v[i++] = clip(std::min(support[0], support[1]), 0.0, 1.0);
   v[i++] = clip(std::max(support[0], support[1]), 0.0, 1.0);
-  v[i++] = clip(frac(seen, total), 0.0, 1.0);
+  v[i++] = clip(observed, 0.0, 1.0);
   v[i++] = clip(frac(path_unknown, path_total), 0.0, 1.0);
   v[i++] = clip(frac(path_occupied, path_total), 0.0, 1.0);
   v[i++] = clip(frac(palm.unknown, palm.total), 0.0, 1.0);
@@ -286,7 +265,7 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   v[i++] = clip(frac(sweep.occupied, sweep.total), 0.0, 1.0);
   v[i++] = clip(q_anti, 0.0, 1.0);
   v[i++] = clip(std::sqrt(support[0] * support[1]), 0.0, 1.0);
-  v[i++] = clip(frac(seen, total), 0.0, 1.0);
+  v[i++] = clip(observed, 0.0, 1.0);
   v[i++] = clip(upper * lower, 0.0, 1.0);
   v[i++] = clip(grad, 0.0, 1000.0);
   assert(i == kGraspFeatureCount);

@@ -40,7 +40,7 @@ class FeatureEvaluator {
   double h_;
   std::vector<Eigen::Vector3d> palm_, camera_, approach_fingers_;
   std::vector<std::vector<Eigen::Vector3d>> descent_;  ///< palm, camera, fingers at full opening
-  std::vector<std::pair<double, double>> pad_offsets_, normal_offsets_;
+  std::vector<std::pair<double, double>> normal_offsets_;  ///< contact-normal samples on the pad
 };
 
 }  // namespace nbvgrasp::grasp::detail
