@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "nbvgrasp/core/voxel_grid.hpp"
+#include "nbvgrasp/perception/trilinear_sampler.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 
 namespace nbvgrasp::grasp::detail {
@@ -34,7 +35,8 @@ class MapField {
         inv_h_(1.0 / grid_.voxel_size()),
         origin_(grid_.origin()),
         clamp_(static_cast<float>(std::min(1.0, grid_.voxel_size() / tsdf.truncation()))),
-        table_height_(table_height) {
+        table_height_(table_height),
+        sampler_(grid_) {
     const std::size_t count = grid_.voxel_count();
     values_.resize(count);
     inside_.resize(count);
@@ -73,38 +75,16 @@ class MapField {
   double interpolate(const std::vector<float>& field, const Eigen::Vector3d& p) const {
     int base[3];
     double f[3];
-    if (!cell(p, base, f)) return clamp_;
-    const std::size_t nn = static_cast<std::size_t>(n_);
-    const std::size_t i0 = (static_cast<std::size_t>(base[0]) * nn + base[1]) * nn + base[2];
-    const float* c = field.data();
-    const std::size_t dx = nn * nn, dy = nn;
-    const double c00 = c[i0] * (1 - f[2]) + c[i0 + 1] * f[2];
-    const double c01 = c[i0 + dy] * (1 - f[2]) + c[i0 + dy + 1] * f[2];
-    const double c10 = c[i0 + dx] * (1 - f[2]) + c[i0 + dx + 1] * f[2];
-    const double c11 = c[i0 + dx + dy] * (1 - f[2]) + c[i0 + dx + dy + 1] * f[2];
-    const double c0 = c00 * (1 - f[1]) + c01 * f[1];
-    const double c1 = c10 * (1 - f[1]) + c11 * f[1];
-    return c0 * (1 - f[0]) + c1 * f[0];
+    if (!sampler_.cell(p, base, f)) return clamp_;
+    return sampler_.interpolate(field.data(), base, f);
   }
 
   // Gradient of the trilinear interpolant of `field` (per metre); zero outside the grid.
   Eigen::Vector3d gradient(const std::vector<float>& field, const Eigen::Vector3d& p) const {
     int base[3];
     double f[3];
-    if (!cell(p, base, f)) return Eigen::Vector3d::Zero();
-    double c[2][2][2];
-    for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b)
-        for (int d = 0; d < 2; ++d) c[a][b][d] = field[lin(base[0] + a, base[1] + b, base[2] + d)];
-    auto w = [](int bit, double t) { return bit ? t : 1.0 - t; };
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (int b = 0; b < 2; ++b)
-      for (int d = 0; d < 2; ++d) g.x() += (c[1][b][d] - c[0][b][d]) * w(b, f[1]) * w(d, f[2]);
-    for (int a = 0; a < 2; ++a)
-      for (int d = 0; d < 2; ++d) g.y() += (c[a][1][d] - c[a][0][d]) * w(a, f[0]) * w(d, f[2]);
-    for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b) g.z() += (c[a][b][1] - c[a][b][0]) * w(a, f[0]) * w(b, f[1]);
-    return g * inv_h_;
+    if (!sampler_.cell(p, base, f)) return Eigen::Vector3d::Zero();
+    return sampler_.gradient(field.data(), base, f);
   }
 
   // State of the voxel containing p; outside the grid: free (the table is the caller's test).
@@ -140,23 +120,6 @@ class MapField {
   std::size_t lin(int i, int j, int k) const {
     return (static_cast<std::size_t>(i) * n_ + j) * n_ + k;
   }
-  bool cell(const Eigen::Vector3d& p, int* base, double* f) const {
-    const double gx = (p.x() - origin_.x()) * inv_h_, gy = (p.y() - origin_.y()) * inv_h_,
-                 gz = (p.z() - origin_.z()) * inv_h_;
-    const double hi = n_;
-    if (!(gx >= 0.0 && gy >= 0.0 && gz >= 0.0 && gx <= hi && gy <= hi && gz <= hi))
-      return false;  // or NaN
-    const double top = n_ - 1;
-    const double g[3] = {std::min(std::max(gx - 0.5, 0.0), top),
-                         std::min(std::max(gy - 0.5, 0.0), top),
-                         std::min(std::max(gz - 0.5, 0.0), top)};
-    for (int a = 0; a < 3; ++a) {
-      const int i = std::min(static_cast<int>(g[a]), n_ - 2);
-      base[a] = i;
-      f[a] = g[a] - i;
-    }
-    return true;
-  }
 
   GridSpec grid_;
   int n_;
@@ -168,6 +131,7 @@ class MapField {
   std::vector<float> values_;
   std::vector<float> inside_;
   std::vector<std::uint8_t> state_;
+  perception::TrilinearSampler sampler_;
 };
 
 }  // namespace nbvgrasp::grasp::detail

@@ -15,6 +15,7 @@
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/mesh_io.hpp"
 #include "nbvgrasp/core/npy.hpp"
+#include "nbvgrasp/perception/trilinear_sampler.hpp"
 
 namespace nbvgrasp::perception {
 
@@ -210,82 +211,36 @@ void TsdfVolume::integrate(const DepthImage& depth, const PinholeIntrinsics& K,
 
 namespace {
 
-// Centre coordinates of p (voxel i's centre at i) split into a base index and fractions, such that
-// base and base + 1 are both inside [0, n-1]. False when p is outside the span of the centres.
-bool cell_of(const GridSpec& grid, const Eigen::Vector3d& p, VoxelIndex* base,
-             Eigen::Vector3d* frac) {
-  const Eigen::Vector3d g = grid.to_grid(p) - Eigen::Vector3d::Constant(0.5);
-  const int n = grid.resolution();
-  if (n < 2) return false;
-  for (int a = 0; a < 3; ++a) {
-    if (!std::isfinite(g[a])) return false;
-    if (g[a] < 0.0 || g[a] > n - 1) return false;
-    int i = static_cast<int>(std::floor(g[a]));
-    if (i > n - 2) i = n - 2;  // exactly on the last centre
-    (*base)[a] = i;
-    (*frac)[a] = g[a] - i;
-  }
+// The sampler's cell of p when all 8 surrounding centres exist (no clamping) and are observed.
+bool observed_cell(const GridSpec& grid, const std::vector<float>& weights,
+                   const TrilinearSampler& sampler, const Eigen::Vector3d& p, int* base,
+                   double* f) {
+  if (grid.resolution() < 2 || !p.allFinite()) return false;
+  bool clamped = false;
+  if (!sampler.cell(p, base, f, &clamped) || clamped) return false;
+  for (int c = 0; c < 8; ++c)
+    if (!(weights[sampler.lin(base[0] + (c & 1), base[1] + ((c >> 1) & 1),
+                              base[2] + ((c >> 2) & 1))] > 0.0f))
+      return false;
   return true;
 }
 
 }  // namespace
 
 std::optional<double> TsdfVolume::interpolate(const Eigen::Vector3d& p_world) const {
-  VoxelIndex b;
-  Eigen::Vector3d f;
-  if (!cell_of(grid_, p_world, &b, &f)) return std::nullopt;
-  double c[2][2][2];
-  for (int dx = 0; dx < 2; ++dx)
-    for (int dy = 0; dy < 2; ++dy)
-      for (int dz = 0; dz < 2; ++dz) {
-        const std::size_t idx = grid_.linear(b + VoxelIndex(dx, dy, dz));
-        if (!(weights_[idx] > 0.0f)) return std::nullopt;
-        c[dx][dy][dz] = values_[idx];
-      }
-  double acc = 0.0;
-  for (int dx = 0; dx < 2; ++dx)
-    for (int dy = 0; dy < 2; ++dy)
-      for (int dz = 0; dz < 2; ++dz)
-        acc += c[dx][dy][dz] * (dx ? f.x() : 1 - f.x()) * (dy ? f.y() : 1 - f.y()) *
-               (dz ? f.z() : 1 - f.z());
-  return acc;
+  const TrilinearSampler sampler(grid_);
+  int base[3];
+  double f[3];
+  if (!observed_cell(grid_, weights_, sampler, p_world, base, f)) return std::nullopt;
+  return sampler.interpolate(values_.data(), base, f);
 }
 
 std::optional<Eigen::Vector3d> TsdfVolume::gradient(const Eigen::Vector3d& p_world) const {
-  VoxelIndex b;
-  Eigen::Vector3d f;
-  if (!cell_of(grid_, p_world, &b, &f)) return std::nullopt;
-  for (int c = 0; c < 8; ++c)
-    if (!(weights_[grid_.linear(b + VoxelIndex(c & 1, (c >> 1) & 1, (c >> 2) & 1))] > 0.0f))
-      return std::nullopt;
-  // Central differences at the 8 corners (one-sided inside the cell where the outer neighbour is
-  // unobserved or outside), blended trilinearly: smoother than the derivative of the trilinear
-  // cell.
-  Eigen::Vector3d g = Eigen::Vector3d::Zero();
-  for (int c = 0; c < 8; ++c) {
-    const int bits[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
-    const VoxelIndex v = b + VoxelIndex(bits[0], bits[1], bits[2]);
-    const double w = (bits[0] ? f.x() : 1 - f.x()) * (bits[1] ? f.y() : 1 - f.y()) *
-                     (bits[2] ? f.z() : 1 - f.z());
-    if (w == 0.0) continue;
-    const float here = values_[grid_.linear(v)];
-    Eigen::Vector3d gc;
-    for (int a = 0; a < 3; ++a) {
-      // The in-cell neighbour along axis a is observed; the outer one may not be.
-      VoxelIndex inner = v, outer = v;
-      inner[a] += bits[a] ? -1 : 1;
-      outer[a] += bits[a] ? 1 : -1;
-      const double in_diff = (values_[grid_.linear(inner)] - here) * (bits[a] ? -1.0 : 1.0);
-      if (grid_.in_bounds(outer) && weights_[grid_.linear(outer)] > 0.0f) {
-        const double out_diff = (here - values_[grid_.linear(outer)]) * (bits[a] ? -1.0 : 1.0);
-        gc[a] = 0.5 * (in_diff + out_diff);
-      } else {
-        gc[a] = in_diff;
-      }
-    }
-    g += w * gc;
-  }
-  return g / grid_.voxel_size();
+  const TrilinearSampler sampler(grid_);
+  int base[3];
+  double f[3];
+  if (!observed_cell(grid_, weights_, sampler, p_world, base, f)) return std::nullopt;
+  return sampler.central_gradient(values_.data(), weights_.data(), base, f);
 }
 
 std::vector<float> TsdfVolume::vgn_grid() const {

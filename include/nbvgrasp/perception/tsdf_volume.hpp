@@ -70,12 +70,13 @@ class TsdfVolume {
   const std::vector<float>& weights() const { return weights_; }
   std::size_t observed_count() const;
 
-  /// Trilinear interpolation of the normalised value between voxel centres; nullopt when any of the
-  /// 8 surrounding centres is unobserved or outside the grid.
+  /// Trilinear interpolation of the normalised value between voxel centres (TrilinearSampler);
+  /// nullopt when any of the 8 surrounding centres is unobserved or outside the grid.
   std::optional<double> interpolate(const Eigen::Vector3d& p_world) const;
   /// Gradient (per metre, of the normalised value): central differences at the 8 surrounding
-  /// centres (one-sided where a neighbour is unobserved), blended trilinearly. It points toward the
-  /// free side, so the normalised gradient is the outward surface normal. nullopt as interpolate().
+  /// centres (one-sided where a neighbour is unobserved), blended trilinearly
+  /// (TrilinearSampler::central_gradient). It points toward the free side, so the normalised
+  /// gradient is the outward surface normal. nullopt as interpolate().
   std::optional<Eigen::Vector3d> gradient(const Eigen::Vector3d& p_world) const;
 
   /// VGN network input, C order [x][y][z]: (tsdf + 1) / 2 in [0.01, 0.99] where the voxel is
