@@ -67,15 +67,28 @@ std::vector<grasp::Grasp> ArmGraspReachability::operator()(
   robot::IkOptions o;
   o.seed = 0;
   int checked = 0;
+  // Per grasp the furthest stage either orientation reached: 0 IK, 1 table, 2 map.
+  std::size_t dropped[3] = {0, 0, 0};
+  std::size_t unchecked = 0;
   for (const grasp::Grasp& g : valid) {
-    if (checked++ >= kMaxChecks) break;
+    if (checked++ >= kMaxChecks) {
+      ++unchecked;
+      continue;
+    }
+    int furthest = 0;
+    bool kept = false;
     for (double flip : {0.0, M_PI}) {
       const Pose G = g.pose * Eigen::AngleAxisd(flip, Eigen::Vector3d::UnitZ());
       const auto [A, P] = sim::grasp_approach_poses(G, execution_);
       const auto qa = model_.solve_ik(A, robot::Frame::kTcp, q_now, o);
       const auto qp = qa ? model_.solve_ik(P, robot::Frame::kTcp, *qa, o) : std::nullopt;
       const auto qg = qp ? model_.solve_ik(G, robot::Frame::kTcp, *qp, o) : std::nullopt;
-      if (!(qg && arm_clears_table(*qp) && arm_clears_table(*qg))) continue;
+      if (!qg) continue;
+      if (!(arm_clears_table(*qp) && arm_clears_table(*qg))) {
+        furthest = std::max(furthest, 1);
+        continue;
+      }
+      furthest = 2;
       bool clear = true;
       if (map) {
         // The descent from the transit end to the pregrasp (joint interpolation of the Cartesian
@@ -88,10 +101,17 @@ std::vector<grasp::Grasp> ArmGraspReachability::operator()(
       }
       if (clear) {
         out.push_back(g);
+        kept = true;
         break;
       }
     }
+    if (!kept) ++dropped[furthest];
   }
+  last_rejections_.clear();
+  const char* names[3] = {"arm-ik", "arm-table", "arm-map"};
+  for (int k = 0; k < 3; ++k)
+    if (dropped[k] > 0) last_rejections_.emplace_back(names[k], dropped[k]);
+  if (unchecked > 0) last_rejections_.emplace_back("arm-unchecked", unchecked);
   return out;
 }
 

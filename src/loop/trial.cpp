@@ -260,6 +260,9 @@ class TrialRunner {
     record->valid_grasps = tick.valid_grasps;
     record->unreachable_grasps = tick.unreachable_grasps;
     record->grasp_rejections = tick.grasp_rejections;
+    // The reachability check's reasons, next to the detector's (the record says which check
+    // dropped what).
+    for (const auto& r : reachability_.last_rejections()) record->grasp_rejections.push_back(r);
     record->best_quality = tick.best_quality;
     record->stability_support = tick.stability_support;
     record->gains = tick.gains;

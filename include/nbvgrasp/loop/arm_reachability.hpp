@@ -1,6 +1,8 @@
 #pragma once
 
 #include <array>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "nbvgrasp/core/config.hpp"
@@ -35,6 +37,12 @@ class ArmGraspReachability {
                                        const std::vector<grasp::Grasp>& valid,
                                        const perception::TsdfVolume* map = nullptr) const;
   bool arm_clears_table(const robot::Joints& q) const;
+  /// Why the last call dropped grasps, (reason, count) with nonzero counts: `arm-ik` (no IK for
+  /// the transit end, pregrasp or grasp), `arm-table` (an arm segment near the table), `arm-map`
+  /// (a link capsule in observed occupied space), `arm-unchecked` (beyond kMaxChecks).
+  const std::vector<std::pair<std::string, std::size_t>>& last_rejections() const {
+    return last_rejections_;
+  }
   /// No link capsule (2-7) within its radius + kMapMargin of an observed occupied voxel.
   bool arm_clears_map(const robot::Joints& q, const perception::TsdfVolume& map) const;
 
@@ -43,6 +51,7 @@ class ArmGraspReachability {
   ExecutionConfig execution_;
   double link_radius_ = 0.0;
   std::array<double, 8> radius_of_link_{};  ///< index = link number
+  mutable std::vector<std::pair<std::string, std::size_t>> last_rejections_;
 };
 
 }  // namespace nbvgrasp::loop
