@@ -20,6 +20,7 @@
 #include "nbvgrasp/grasp/grasp.hpp"
 #include "nbvgrasp/grasp/grasp_detector.hpp"
 #include "nbvgrasp/grasp/grasp_filter.hpp"
+#include "nbvgrasp/grasp/learned_detector.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
 #include "nbvgrasp/sim/scene.hpp"
@@ -287,6 +288,46 @@ TEST(AntipodalDetector, OutputIsSortedValidAndSuppressed) {
   }
   EXPECT_EQ(det.last_stats().accepted, grasps.size());
   EXPECT_GT(det.last_stats().candidates, det.last_stats().scored);
+}
+
+TEST(LearnedDetector, ShippedModelGivesSortedProbabilitiesOnTheCube) {
+  register_builtin_grasp_detectors();
+  GraspConfig config;
+  config.detector = "learned";
+  auto det = make_grasp_detector("learned", config);
+  const auto grasps = det->detect(cube_map());
+  ASSERT_GE(grasps.size(), 2u);
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    EXPECT_TRUE(is_valid_pose(grasps[i].pose, 1e-9));
+    EXPECT_GE(grasps[i].quality, 0.0);
+    EXPECT_LE(grasps[i].quality, 1.0);
+    if (i > 0) {
+      EXPECT_GE(grasps[i - 1].quality, grasps[i].quality);
+    }
+  }
+  // A cube alone on the table: the best grasp is one the model is confident about.
+  EXPECT_GT(grasps.front().quality, 0.7);
+}
+
+TEST(LearnedDetector, WithoutAModelDetectThrowsAndCandidatesWork) {
+  LearnedDetector det;
+  EXPECT_THROW(det.detect(cube_map()), InputError);
+  const auto candidates = det.candidates(cube_map());
+  ASSERT_FALSE(candidates.empty());
+  for (const GraspCandidate& c : candidates)
+    for (float f : c.features) EXPECT_TRUE(std::isfinite(f));
+}
+
+TEST(LearnedDetector, MissingModelFileIsNamed) {
+  register_builtin_grasp_detectors();
+  GraspConfig config;
+  config.quality_model = "/nonexistent/model.json";
+  try {
+    make_grasp_detector("learned", config);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/model.json"), std::string::npos) << e.what();
+  }
 }
 
 TEST(AntipodalDetector, DetectionIsDeterministic) {

@@ -3,6 +3,7 @@
 #include "candidate_sampler.hpp"
 #include "learned_features.hpp"
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/grasp/grasp_quality_model.hpp"
 #include "nbvgrasp/grasp/learned_detector.hpp"
 
 namespace nbvgrasp::grasp {
@@ -15,6 +16,9 @@ LearnedDetector::LearnedDetector(const LearnedDetectorOptions& options,
                                  std::shared_ptr<const GraspQualityModel> model)
     : options_(options), model_(std::move(model)) {
   options_.validate();
+  if (model_ && model_->feature_names() != grasp_feature_names())
+    throw InputError("learned detector: the model '" + model_->path() +
+                     "' was trained on other features than this build computes; retrain it");
 }
 
 LearnedDetector::~LearnedDetector() = default;
@@ -25,7 +29,12 @@ std::vector<std::pair<std::string, std::size_t>> LearnedDetector::diagnostics() 
 
 std::vector<GraspCandidate> LearnedDetector::candidates(const perception::TsdfVolume& tsdf,
                                                         bool with_analytic) {
-  const detail::FeatureEvaluator ev(options_, tsdf);
+  return candidates_on(detail::FeatureEvaluator(options_, tsdf), tsdf, with_analytic);
+}
+
+std::vector<GraspCandidate> LearnedDetector::candidates_on(const detail::FeatureEvaluator& ev,
+                                                           const perception::TsdfVolume& tsdf,
+                                                           bool with_analytic) {
   const AntipodalOptions& s = options_.sampler;
   const auto points = detail::surface_points(ev.analytic().field(), s.surface_block,
                                              s.table_height + s.min_surface_height);

@@ -14,10 +14,9 @@ std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
     throw InputError(
         "learned detector: no quality model loaded (grasp.quality_model; train one "
         "with `nbvgrasp grasp-model train`)");
-  std::vector<GraspCandidate> cands = candidates(tsdf, false);
-  if (model_->feature_names() != grasp_feature_names())
-    throw InputError("learned detector: the model '" + model_->path() +
-                     "' was trained on other features than this build computes; retrain it");
+  // One field and lattice set for the candidates and the descent check.
+  const detail::FeatureEvaluator ev(options_, tsdf);
+  std::vector<GraspCandidate> cands = candidates_on(ev, tsdf, false);
   std::vector<float> rows;
   rows.reserve(cands.size() * kGraspFeatureCount);
   for (const GraspCandidate& c : cands)
@@ -30,7 +29,6 @@ std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
     scored.back().quality = std::clamp(q[i], 0.0, 1.0);
   }
   sort_by_quality(&scored);
-  const detail::FeatureEvaluator ev(options_, tsdf);
   std::size_t descent = 0;
   const double h = tsdf.grid().voxel_size();
   std::vector<Grasp> out = detail::suppress_non_maxima(

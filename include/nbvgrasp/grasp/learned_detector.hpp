@@ -13,6 +13,9 @@
 namespace nbvgrasp::grasp {
 
 class GraspQualityModel;
+namespace detail {
+class FeatureEvaluator;
+}
 
 /// Options of the learned detector beyond the candidate sampler's (AntipodalOptions).
 struct LearnedDetectorOptions {
@@ -49,6 +52,7 @@ class LearnedDetector : public GraspDetector {
  public:
   /// Without a model: candidates() works, detect() throws.
   explicit LearnedDetector(const LearnedDetectorOptions& options = {});
+  /// Throws InputError when the model was trained on other features than grasp_feature_names().
   LearnedDetector(const LearnedDetectorOptions& options,
                   std::shared_ptr<const GraspQualityModel> model);
   ~LearnedDetector() override;
@@ -67,6 +71,9 @@ class LearnedDetector : public GraspDetector {
   const LearnedDetectorOptions& options() const { return options_; }
 
  private:
+  std::vector<GraspCandidate> candidates_on(const detail::FeatureEvaluator& ev,
+                                            const perception::TsdfVolume& tsdf, bool with_analytic);
+
   LearnedDetectorOptions options_;
   std::shared_ptr<const GraspQualityModel> model_;
   std::vector<std::pair<std::string, std::size_t>> diagnostics_;
