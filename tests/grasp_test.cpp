@@ -318,6 +318,41 @@ TEST(LearnedDetector, WithoutAModelDetectThrowsAndCandidatesWork) {
     for (float f : c.features) EXPECT_TRUE(std::isfinite(f));
 }
 
+// The hand is symmetric under a half turn about the approach but for the camera on its +x face,
+// and grasps are executed as posed. A tall box 2 cm beside the cube leaves room for the palm of
+// the top grasps that close across the cube along y, but not for the camera on the box's side:
+// such grasps are kept with the camera turned to the free side (none put it into the box),
+// nearly as many as on the cube alone, where either side is free.
+TEST(LearnedDetector, CandidatesTurnTheCameraAwayFromATallNeighbour) {
+  const Aabb cube = box_on_table(0.5, 0.0, Vector3d(0.05, 0.05, 0.05));
+  const Aabb tall = box_on_table(0.565, 0.0, Vector3d(0.04, 0.08, 0.15));
+  const HandModel hand;
+  LearnedDetector det;
+  const auto top_grasps_across_y = [&](const perception::TsdfVolume& tsdf) {
+    std::vector<Grasp> out;
+    for (const GraspCandidate& c : det.candidates(tsdf)) {
+      const Vector3d p = c.grasp.position();
+      if (std::abs(p.x() - 0.5) < 0.025 && std::abs(p.y()) < 0.025 && is_top_down(c.grasp, 10.0) &&
+          std::abs(c.grasp.closing().y()) > 0.98)
+        out.push_back(c.grasp);
+    }
+    return out;
+  };
+  const auto alone = top_grasps_across_y(cube_map());
+  const auto beside = top_grasps_across_y(integrate(BoxScene{{cube, tall}}, top_views()));
+  for (const Grasp& g : beside)
+    for (int k = 0; k < 8; ++k) {
+      const Vector3d corner((k & 1) ? hand.camera.max.x() : hand.camera.min.x(),
+                            (k & 2) ? hand.camera.max.y() : hand.camera.min.y(),
+                            (k & 4) ? hand.camera.max.z() : hand.camera.min.z());
+      EXPECT_FALSE(tall.contains(g.pose * corner))
+          << "camera corner in the box, grasp at " << g.position().transpose();
+    }
+  ASSERT_GT(alone.size(), 4u);
+  // Measured 26 of 32; 18 when the camera side is not chosen.
+  EXPECT_GE(beside.size() * 10, alone.size() * 7);
+}
+
 TEST(LearnedDetector, MissingModelFileIsNamed) {
   register_builtin_grasp_detectors();
   GraspConfig config;

@@ -394,10 +394,12 @@ TEST_P(PhysicsBackendTest, SameInputsGiveIdenticalTrajectories) {
 // ---- grasp execution (GraspExecutor on each engine) ----
 
 // Top-down grasp at `p`: approach straight down, fingers closing along world y.
+// Camera (hand +x) facing away from the robot, as the hand hangs in the ready configuration: the
+// executor drives the pose as given (ExecutionConfig::try_turned_grasp is off).
 Pose top_down_grasp(const Eigen::Vector3d& p) {
   Pose T = Pose::Identity();
-  T.linear().col(0) = Eigen::Vector3d(-1, 0, 0);
-  T.linear().col(1) = Eigen::Vector3d(0, 1, 0);
+  T.linear().col(0) = Eigen::Vector3d(1, 0, 0);
+  T.linear().col(1) = Eigen::Vector3d(0, -1, 0);
   T.linear().col(2) = Eigen::Vector3d(0, 0, -1);
   T.translation() = p;
   return T;

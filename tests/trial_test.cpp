@@ -263,14 +263,29 @@ TEST(Trial, SameInputsGiveTheSameRecordExceptTiming) {
   EXPECT_EQ(a.dump(), b.dump());
 }
 
-TEST(Trial, ViewBudgetEndsTheTrialAsAbort) {
+TEST(Trial, ViewBudgetEndsTheTrialAsAbortWhenGraspAtBudgetIsOff) {
   Config c = config("ode", "semantic");
-  c.planner.max_views = 1;
-  c.grasp.stability_window = 5;  // a single view cannot satisfy it
-  const TrialResult r = run_trial(scene("occluded_soup_can"), catalog(), panda(), c, {});
+  c.planner.max_views = 3;
+  c.planner.grasp_at_budget = false;
+  c.grasp.stability_window = 5;  // three views cannot satisfy it
+  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), c, {});
   EXPECT_EQ(r.outcome, TrialOutcome::kAbort);
-  EXPECT_EQ(r.views, 1);
+  EXPECT_EQ(r.views, 3);
   EXPECT_FALSE(r.grasp_executed);
+}
+
+TEST(Trial, AtTheViewBudgetTheBestValidGraspIsExecuted) {
+  // active_grasp's controller executes the best valid grasp when the views run out; the paper's
+  // abort rate counts the trials without a valid grasp before the limit.
+  Config c = config("ode", "semantic");
+  c.planner.max_views = 3;
+  c.grasp.stability_window = 5;
+  const TrialResult r = run_trial(scene("simple_three"), catalog(), panda(), c, {});
+  ASSERT_TRUE(r.grasp_executed) << record_of(r).dump();
+  EXPECT_EQ(r.views, 3);
+  EXPECT_EQ(
+      r.view_records.back().decision.rfind("grasp: view budget exhausted; best valid grasp", 0), 0u)
+      << r.view_records.back().decision;
 }
 
 TEST(Trial, RecordDirectoryGetsImagesStripAndPlyFiles) {

@@ -41,6 +41,7 @@ planner:
   initial_elevation_deg: 40.0
   alpha: 0.5                    # Table 1: semantic IG weight
   max_views: 15                 # Table 1
+  grasp_at_budget: true         # at the budget, execute the best valid grasp (active_grasp); false: abort
   count_unobserved: false
   ray_stride_px: 0              # 0 = about one ray per voxel at R_s
   rate_hz: 1.0                  # policy updates (views) per second; inferred from Table 2 (active_grasp: 4)
@@ -72,6 +73,7 @@ execution:
   lift_height: 0.1
   hold_time: 1.0
   success_height: 0.05
+  try_turned_grasp: false       # execute the pose as given: the detector checked its camera side
 
 physics:
   backend: ode                  # ode | simbody

@@ -55,6 +55,7 @@ void visit_fields(Config& c, Visitor&& v) {
   v.real("planner", "initial_elevation_deg", c.planner.initial_elevation_deg, 0.0, 90.0);
   v.real("planner", "alpha", c.planner.alpha, 0.0, 1.0);
   v.integer("planner", "max_views", c.planner.max_views, 1, 1000);
+  v.boolean("planner", "grasp_at_budget", c.planner.grasp_at_budget);
   v.boolean("planner", "count_unobserved", c.planner.count_unobserved);
   v.integer("planner", "ray_stride_px", c.planner.ray_stride_px, 0, 1000);
   v.real("planner", "rate_hz", c.planner.rate_hz, 0.01, 100.0);
@@ -83,6 +84,7 @@ void visit_fields(Config& c, Visitor&& v) {
   v.real("execution", "lift_height", c.execution.lift_height, 0.0, 1.0);
   v.real("execution", "hold_time", c.execution.hold_time, 0.0, 60.0);
   v.real("execution", "success_height", c.execution.success_height, 0.0, 1.0);
+  v.boolean("execution", "try_turned_grasp", c.execution.try_turned_grasp);
 
   v.text("physics", "backend", c.physics.backend);
   v.real("physics", "time_step", c.physics.time_step, 1e-5, 0.05);

@@ -141,10 +141,9 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   const double W = hand.max_width;
   const double w_hi = W - s.width_margin;
   const Eigen::Vector3d& a = cand.approach;
-  const Eigen::Vector3d& y = cand.closing;
-  const Pose pose0 = grasp_pose(cand.point, a, y);
-  const Eigen::Matrix3d R = pose0.linear();
-  const Eigen::Vector3d x = R.col(0);
+  Eigen::Vector3d y = cand.closing;
+  Eigen::Matrix3d R = grasp_pose(cand.point, a, y).linear();
+  Eigen::Vector3d x = R.col(0);
   // table_margin() subtracts the analytic clearance; the certain test is the table itself.
   auto above_table = [&](const Eigen::Vector3d& c) {
     return analytic_.table_margin(c, R) + s.table_clearance;
@@ -162,8 +161,24 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   // The palm, the camera and the open fingers at the grasp (voxel states: observed occupied is
   // certain; the fingers' closing sweep may push a neighbour and is a feature).
   const Counts palm = count_states(palm_, c, R);
-  const Counts camera = count_states(camera_, c, R);
-  if (palm.occupied > 0 || camera.occupied > 0) return CertainRejection::kOccupied;
+  if (palm.occupied > 0) return CertainRejection::kOccupied;
+  // The hand is symmetric under a half turn about the approach except for the camera on its +x
+  // face, and the executor drives the pose as given: the grasp takes the camera side that is
+  // clear (then the less unseen one). Every other feature is symmetric under the turn.
+  Eigen::Matrix3d R_turned = R;
+  R_turned.col(0) = -R.col(0);
+  R_turned.col(1) = -R.col(1);
+  Counts camera = count_states(camera_, c, R);
+  const Counts camera_turned = count_states(camera_, c, R_turned);
+  const bool turn = camera_turned.occupied == 0 &&
+                    (camera.occupied > 0 || camera_turned.unknown < camera.unknown);
+  if (!turn && camera.occupied > 0) return CertainRejection::kOccupied;
+  if (turn) {
+    R = R_turned;
+    x = -x;
+    y = -y;
+    camera = camera_turned;
+  }
   std::array<Eigen::Vector3d, 2> contacts = {c - half * y, c + half * y};
   // Finger paths from full opening to the contacts.
   int path_total = 0, path_unknown = 0, path_occupied = 0;
@@ -234,7 +249,7 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   const double lower = std::clamp((width - s.min_width) / s.min_width, 0.0, 1.0);
   auto frac = [](int num, int den) { return den > 0 ? static_cast<double>(num) / den : 0.0; };
 
-  out->grasp.pose = pose0;
+  out->grasp.pose.linear() = R;
   out->grasp.pose.translation() = c;
   out->grasp.width = width;
   out->grasp.quality = 0.0;

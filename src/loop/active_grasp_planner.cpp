@@ -137,8 +137,12 @@ TickResult ActiveGraspPlanner::tick(const Pose& T_world_camera,
     return out;
   }
   if (out.tick >= config_.planner.max_views) {
-    out.decision = TickResult::Decision::kAbort;
-    out.reason = "view budget exhausted";
+    if (config_.planner.grasp_at_budget) {
+      grasp_or_abort("view budget exhausted");
+    } else {
+      out.decision = TickResult::Decision::kAbort;
+      out.reason = "view budget exhausted";
+    }
     return out;
   }
   tick_positions_.push_back(T_world_camera.translation());

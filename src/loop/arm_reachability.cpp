@@ -78,6 +78,7 @@ std::vector<grasp::Grasp> ArmGraspReachability::operator()(
     int furthest = 0;
     bool kept = false;
     for (double flip : {0.0, M_PI}) {
+      if (flip != 0.0 && !execution_.try_turned_grasp) break;
       const Pose G = g.pose * Eigen::AngleAxisd(flip, Eigen::Vector3d::UnitZ());
       const auto [A, P] = sim::grasp_approach_poses(G, execution_);
       const auto qa = model_.solve_ik(A, robot::Frame::kTcp, q_now, o);

@@ -215,16 +215,16 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
   GraspOutcome out;
   ev_.target_start_z = start_poses_[target_].translation().z();
   try {
-    // IK for the grasp; the grasp flipped by pi about its approach is the same grasp for a
-    // symmetric hand, so it is tried as well and the one closer to the current configuration is
-    // taken.
+    // IK for the grasp. With try_turned_grasp, the grasp turned by pi about its approach is tried
+    // as well and the one closer to the current configuration is taken (the same grasp but for
+    // the camera's side).
     const ArmJoints q_now = b_.joint_positions();
     std::optional<ArmJoints> best_grasp, best_pre, best_lift, best_above;
     Pose T_above = Pose::Identity();
     Pose T_grasp = T_grasp_in;
     double best_cost = 1e300;
     std::string why = "no IK solution for the grasp pose";
-    for (int flip = 0; flip < 2; ++flip) {
+    for (int flip = 0; flip < (cfg_.try_turned_grasp ? 2 : 1); ++flip) {
       const Pose G = T_grasp_in * rot_z(flip ? M_PI : 0.0);
       const auto [A, P] = grasp_approach_poses(G, cfg_, opt_);
       Pose L = G;

@@ -50,8 +50,11 @@ struct PlannerConfig {
   double min_elevation_deg = 20.0;
   double initial_azimuth_deg = 180.0;  ///< robot side
   double initial_elevation_deg = 40.0;
-  double alpha = 0.5;             ///< semantic IG weight, paper Table 1
-  int max_views = 15;             ///< paper Table 1
+  double alpha = 0.5;  ///< semantic IG weight, paper Table 1
+  int max_views = 15;  ///< paper Table 1
+  /// At the view budget, execute the best valid grasp if there is one (active_grasp's controller;
+  /// the paper's abort rate counts trials with no valid grasp before the limit). false: abort.
+  bool grasp_at_budget = true;
   bool count_unobserved = false;  ///< also count unobserved voxels as gain
   int ray_stride_px = 0;          ///< pixel stride of IG rays; 0 = about one ray per voxel at R_s
   /// Policy updates ("ticks", one view each) per second of the closed loop. 1 Hz is inferred from
@@ -100,6 +103,10 @@ struct ExecutionConfig {
   double lift_height = 0.10;
   double hold_time = 1.0;        ///< s
   double success_height = 0.05;  ///< target must end this far above its start
+  /// Also try the grasp turned by pi about its approach when it is closer to the arm's
+  /// configuration. The hand is symmetric but for the camera on its +x face, which the detectors
+  /// check on the side the pose names; turning would put it where nothing was checked.
+  bool try_turned_grasp = false;
 };
 
 struct PhysicsConfig {

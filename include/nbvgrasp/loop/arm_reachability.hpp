@@ -13,8 +13,8 @@
 namespace nbvgrasp::loop {
 
 /// Which eq. 6-valid grasps the arm can execute from joint configuration `q`, as GraspExecutor will
-/// try them: IK of the transit end above the pregrasp, the pregrasp and the grasp (either of the
-/// hand's two symmetric orientations), and every arm segment at the pregrasp and grasp
+/// try them: IK of the transit end above the pregrasp, the pregrasp and the grasp (as posed; also
+/// turned by pi about the approach with execution.try_turned_grasp), and every arm segment at the pregrasp and grasp
 /// configurations, thickened by the largest link radius, at least 5 mm above the table (the grasp
 /// detector models the hand only; a low side grasp puts the wrist into the table). With the map,
 /// the arm's link capsules (links 2-7) at the pregrasp, at the grasp and along the descent from the

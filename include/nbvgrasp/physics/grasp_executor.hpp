@@ -62,7 +62,8 @@ GraspApproachPoses grasp_approach_poses(
     const GraspExecutorOptions& options = GraspExecutorOptions());
 
 /// Executes a grasp on any PhysicsBackend with a robot (engine-agnostic): IK to the pregrasp
-/// (pregrasp_distance behind the grasp along its approach, the 180-degree-flipped grasp tried too),
+/// (pregrasp_distance behind the grasp along its approach; the grasp turned by pi about its approach
+/// is tried too with ExecutionConfig::try_turned_grasp),
 /// joint-space move to above the pregrasp (transit_height) while the gripper opens, straight
 /// descent to the pregrasp, straight Cartesian approach, close with execution.grasp_force,
 /// Cartesian lift by lift_height, hold for hold_time. Every outcome is judged from the engine's
