@@ -161,11 +161,20 @@ void Execution::move_linear(const Pose& goal, double speed, bool check, bool smo
   const Pose start = tcp();
   const Eigen::Vector3d d = goal.translation() - start.translation();
   const double length = d.norm();
-  const double T = length / speed;
+  // The reference turns no faster than cartesian_angular_speed: a reference that outruns the
+  // controller's angular cap (the transit from a view pose to a turned grasp) leaves the hand
+  // swinging behind it, tilted low over the clutter.
+  double T = length / speed;
+  double v_max = speed;
+  const double T_turn = rotation_distance(start, goal) / opt_.cartesian_angular_speed;
+  if (T_turn > T) {
+    T = T_turn;
+    v_max = length / T;
+  }
   for (double t = opt_.control_period; t < T + 1e-9; t += opt_.control_period) {
     const double u = std::min(1.0, t / T);
     const double s = smooth ? 0.5 - 0.5 * std::cos(M_PI * u) : u;
-    const double v = smooth ? 0.5 * M_PI * speed * std::sin(M_PI * u) : speed;
+    const double v = smooth ? 0.5 * M_PI * v_max * std::sin(M_PI * u) : v_max;
     robot::Twist ff = robot::Twist::Zero();
     if (length > 1e-9) ff.head<3>() = d / length * v;
     Pose ref = interpolate(start, goal, s);

@@ -14,14 +14,14 @@ namespace nbvgrasp::loop {
 
 /// Which eq. 6-valid grasps the arm can execute from joint configuration `q`, as GraspExecutor will
 /// try them: IK of the transit end above the pregrasp, the pregrasp and the grasp (as posed; also
-/// turned by pi about the approach with execution.try_turned_grasp), and every arm segment at the pregrasp and grasp
-/// configurations, thickened by the largest link radius, at least 5 mm above the table (the grasp
-/// detector models the hand only; a low side grasp puts the wrist into the table). With the map,
-/// the arm's link capsules (links 2-7) at the pregrasp, at the grasp and along the descent from the
-/// transit height must also keep `map_margin` away from observed occupied space: the executor's
-/// descent and approach hit neighbours with the elbow and wrist, which no hand check sees. At most
-/// kMaxChecks grasps are tried, best first. The simulated trial and the replay of its recording use
-/// the same check, so that both keep the same grasps.
+/// turned by pi about the approach with execution.try_turned_grasp), and every arm segment at the
+/// pregrasp and grasp configurations, thickened by the largest link radius, at least 5 mm above the
+/// table (the grasp detector models the hand only; a low side grasp puts the wrist into the table).
+/// With the map, the arm's link capsules (links 2-7) at the pregrasp, at the grasp and along the
+/// descent from the transit height must also keep `map_margin` away from observed occupied space:
+/// the executor's descent and approach hit neighbours with the elbow and wrist, which no hand check
+/// sees. At most kMaxChecks grasps are tried, best first. The simulated trial and the replay of its
+/// recording use the same check, so that both keep the same grasps.
 class ArmGraspReachability {
  public:
   static constexpr int kMaxChecks = 16;

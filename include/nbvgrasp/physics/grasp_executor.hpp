@@ -41,6 +41,9 @@ struct GraspExecutorOptions {
   /// pregrasp sweeps the elbow and wrist through the clutter around the target.
   double transit_height = 0.25;
   double transit_linear_speed = 0.2;  ///< m/s of the Cartesian transit to above the pregrasp
+  /// rad/s at most of the reference orientation in Cartesian moves (the controller's cap is 1
+  /// rad/s); a move that turns the hand further than its length allows at its speed takes longer.
+  double cartesian_angular_speed = 0.5;
   /// Grasp-data generation (VGN's protocol): skip the transit and descent; the arm is placed at
   /// the pregrasp (teleported, gripper opening) and any contact there is a collision. Trials keep
   /// the default (false): they execute the whole motion.
@@ -62,12 +65,12 @@ GraspApproachPoses grasp_approach_poses(
     const GraspExecutorOptions& options = GraspExecutorOptions());
 
 /// Executes a grasp on any PhysicsBackend with a robot (engine-agnostic): IK to the pregrasp
-/// (pregrasp_distance behind the grasp along its approach; the grasp turned by pi about its approach
-/// is tried too with ExecutionConfig::try_turned_grasp),
-/// joint-space move to above the pregrasp (transit_height) while the gripper opens, straight
-/// descent to the pregrasp, straight Cartesian approach, close with execution.grasp_force,
-/// Cartesian lift by lift_height, hold for hold_time. Every outcome is judged from the engine's
-/// state and contacts; nothing is attached or scripted.
+/// (pregrasp_distance behind the grasp along its approach; the grasp turned by pi about its
+/// approach is tried too with ExecutionConfig::try_turned_grasp), joint-space move to above the
+/// pregrasp (transit_height) while the gripper opens, straight descent to the pregrasp, straight
+/// Cartesian approach, close with execution.grasp_force, Cartesian lift by lift_height, hold for
+/// hold_time. Every outcome is judged from the engine's state and contacts; nothing is attached or
+/// scripted.
 class GraspExecutor {
  public:
   GraspExecutor(const robot::PandaModel& model, ExecutionConfig config,
