@@ -54,10 +54,11 @@ TEST(PhysicsCli, GraspPrintsTheOutcomeAsJson) {
 }
 
 TEST(PhysicsCli, GraspWhosePalmOverlapsTheNeighbourIsACollision) {
-  // The same grasp closing along world y: the palm hits the cracker box before the approach.
+  // The same grasp closing along world y (camera facing away from the robot; the pose is executed
+  // as given): the palm hits the cracker box before the approach.
   const std::string scene = std::string(NBVGRASP_TEST_DATA_DIR) + "/scenes/simple_three.json";
   const auto r = test::run_cli("--json grasp --scene " + scene +
-                               " --grasp 0.46,-0.06,0.0813,0,1,0,0,0.068 --backend ode");
+                               " --grasp 0.46,-0.06,0.0813,1,0,0,0,0.068 --backend ode");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = nlohmann::json::parse(r.output);
   EXPECT_EQ(j["outcome"], "collision") << r.output;
