@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -307,6 +308,31 @@ TEST(LearnedDetector, ShippedModelGivesSortedProbabilitiesOnTheCube) {
   }
   // A cube alone on the table: the best grasp is one the model is confident about.
   EXPECT_GT(grasps.front().quality, 0.7);
+}
+
+// The learned detector's hand-part state counts form c + R * o from per-axis products instead of
+// the 3x3 product per lattice point, which is exact only as long as Eigen keeps summing the
+// products in this order (rows 0 and 1 as one SSE2 packet, row 2 by its pairwise redux). The
+// features must not change by a bit (the shipped model was trained on them): pin the order.
+TEST(LearnedDetector, LatticePointSumsMatchEigensProduct) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int mismatches = 0;
+  for (int t = 0; t < 20000; ++t) {
+    const Vector3d a = Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const Pose pose =
+        grasp_pose(Vector3d(u(rng), u(rng), u(rng)), a, Vector3d(u(rng), u(rng), 1.0));
+    const Eigen::Matrix3d R = pose.linear();
+    const Vector3d c = pose.translation();
+    const Vector3d o(0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng));
+    const Vector3d p = c + R * o;
+    const double x = o.x(), y = o.y(), z = o.z();
+    const double px = c.x() + ((R(0, 0) * x + R(0, 1) * y) + R(0, 2) * z);
+    const double py = c.y() + ((R(1, 0) * x + R(1, 1) * y) + R(1, 2) * z);
+    const double pz = c.z() + (R(2, 0) * x + (R(2, 1) * y + R(2, 2) * z));
+    if (px != p.x() || py != p.y() || pz != p.z()) ++mismatches;
+  }
+  EXPECT_EQ(mismatches, 0);
 }
 
 TEST(LearnedDetector, WithoutAModelDetectThrowsAndCandidatesWork) {

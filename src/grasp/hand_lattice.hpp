@@ -32,6 +32,29 @@ void for_each_lattice_point(const Aabb& box, double spacing, Visit&& visit) {
           return;
 }
 
+// The lattice of for_each_lattice_point() by its axes: point (i, j, k) is
+// (min.x + d.x * i, min.y + d.y * j, min.z + d.z * k), bit for bit as there; n[a] == 0: empty.
+struct LatticeBox {
+  Eigen::Vector3d min = Eigen::Vector3d::Zero();
+  Eigen::Vector3d d = Eigen::Vector3d::Zero();
+  int n[3] = {0, 0, 0};
+  int size() const { return n[0] * n[1] * n[2]; }
+  Eigen::Vector3d point(int i, int j, int k) const {
+    return Eigen::Vector3d(min.x() + d.x() * i, min.y() + d.y() * j, min.z() + d.z() * k);
+  }
+};
+
+inline LatticeBox lattice_box(const Aabb& box, double spacing) {
+  LatticeBox b;
+  if (box.empty()) return b;
+  const Eigen::Vector3d ext = box.extents();
+  for (int a = 0; a < 3; ++a)
+    b.n[a] = std::max(2, static_cast<int>(std::ceil(ext[a] / spacing - 1e-9)) + 1);
+  b.min = box.min;
+  b.d = Eigen::Vector3d(ext.x() / (b.n[0] - 1), ext.y() / (b.n[1] - 1), ext.z() / (b.n[2] - 1));
+  return b;
+}
+
 inline std::vector<Eigen::Vector3d> box_lattice(const Aabb& box, double spacing) {
   std::vector<Eigen::Vector3d> pts;
   for_each_lattice_point(box, spacing, [&](const Eigen::Vector3d& p) {

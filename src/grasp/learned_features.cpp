@@ -83,24 +83,27 @@ float clip(double v, double lo, double hi) { return static_cast<float>(std::clam
 
 FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
                                    const perception::TsdfVolume& tsdf)
-    : o_(options), analytic_(options.sampler, tsdf), h_(tsdf.grid().voxel_size()) {
+    : o_(options),
+      analytic_(options.sampler, tsdf),
+      h_(tsdf.grid().voxel_size()),
+      n_(tsdf.grid().resolution()) {
   const AntipodalOptions& s = o_.sampler;
   const HandModel& hand = s.hand;
   const double spacing = o_.feature_spacing_voxels * h_;
   const double W = hand.max_width;
   Aabb palm = hand.palm;
   palm.min.z() -= s.approach_sweep;
-  palm_ = box_lattice(palm, spacing);
+  palm_ = lattice_box(palm, spacing);
   if (hand.include_camera) {
     Aabb cam = hand.camera;
     cam.min.z() -= s.approach_sweep;
-    camera_ = box_lattice(cam, spacing);
+    camera_ = lattice_box(cam, spacing);
   }
   for (int side = -1; side <= 1; side += 2) {
     Aabb f = hand.finger(W, side);
     f.max.z() = f.min.z();
     f.min.z() -= s.approach_sweep;
-    for (const auto& p : box_lattice(f, spacing)) approach_fingers_.push_back(p);
+    approach_fingers_.push_back(lattice_box(f, spacing));
   }
   // The descent: the open hand at the pregrasp, inflated by the margin.
   const Eigen::Vector3d m = Eigen::Vector3d::Constant(o_.approach_margin);
@@ -117,18 +120,72 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
     for (int k = -1; k <= 1; ++k)
       normal_offsets_.emplace_back(0.6 * i * hand.pad_half_x,
                                    hand.pad_center_z + 0.6 * k * hand.pad_half_z);
+  // Column prefix counts of occupied voxels for the descent check.
+  const MapField& f = analytic_.field();
+  occupied_below_.assign(static_cast<std::size_t>(n_) * n_ * (n_ + 1), 0);
+  for (int i = 0; i < n_; ++i)
+    for (int j = 0; j < n_; ++j) {
+      int* col = &occupied_below_[(static_cast<std::size_t>(i) * n_ + j) * (n_ + 1)];
+      for (int k = 0; k < n_; ++k) col[k + 1] = col[k] + (f.voxel_state(i, j, k) == kOccupied);
+    }
 }
 
-FeatureEvaluator::Counts FeatureEvaluator::count_states(const std::vector<Eigen::Vector3d>& lattice,
+FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
                                                         const Eigen::Vector3d& c,
-                                                        const Eigen::Matrix3d& R) const {
+                                                        const Eigen::Matrix3d& R,
+                                                        bool stop_at_occupied) const {
   Counts n;
   const MapField& f = analytic_.field();
-  for (const Eigen::Vector3d& o : lattice) {
-    const std::uint8_t s = f.state(c + R * o);
-    ++n.total;
-    if (s == kUnknown) ++n.unknown;
-    if (s == kOccupied) ++n.occupied;
+  // c + R * o per point with o = (x_i, y_j, z_k), without the 3x3 product per point: Eigen
+  // evaluates R * o as (R(r,0) o_x + R(r,1) o_y) + R(r,2) o_z for rows 0 and 1 (one SSE2 packet)
+  // and R(2,0) o_x + (R(2,1) o_y + R(2,2) o_z) for row 2, so the per-axis products are formed once
+  // and summed in that order: the same bits as c + R * o (tests/grasp_test.cpp checks it).
+  constexpr int kMaxZ = 64;
+  if (b.size() == 0) return n;
+  if (b.n[2] > kMaxZ) {
+    for (int k = 0; k < b.n[2]; ++k)
+      for (int i = 0; i < b.n[0]; ++i)
+        for (int j = 0; j < b.n[1]; ++j) {
+          const std::uint8_t s = f.state(c + R * b.point(i, j, k));
+          ++n.total;
+          if (s == kUnknown) ++n.unknown;
+          if (s == kOccupied) {
+            ++n.occupied;
+            if (stop_at_occupied) return n;
+          }
+        }
+    return n;
+  }
+  double z0[kMaxZ], z1[kMaxZ], z2[kMaxZ];
+  for (int k = 0; k < b.n[2]; ++k) {
+    const double z = b.min.z() + b.d.z() * k;
+    z0[k] = R(0, 2) * z;
+    z1[k] = R(1, 2) * z;
+    z2[k] = R(2, 2) * z;
+  }
+  const Eigen::Vector3d& origin = f.origin();
+  const double inv_h = f.inv_voxel_size();
+  n.total = b.size();
+  for (int i = 0; i < b.n[0]; ++i) {
+    const double x = b.min.x() + b.d.x() * i;
+    const double x0 = R(0, 0) * x, x1 = R(1, 0) * x, x2 = R(2, 0) * x;
+    for (int j = 0; j < b.n[1]; ++j) {
+      const double y = b.min.y() + b.d.y() * j;
+      const double s0 = x0 + R(0, 1) * y, s1 = x1 + R(1, 1) * y, y2 = R(2, 1) * y;
+      int unknown = 0, occupied = 0;
+      for (int k = 0; k < b.n[2]; ++k) {
+        const double px = c.x() + (s0 + z0[k]);
+        const double py = c.y() + (s1 + z1[k]);
+        const double pz = c.z() + (x2 + (y2 + z2[k]));
+        const std::uint8_t s = f.grid_state((px - origin.x()) * inv_h, (py - origin.y()) * inv_h,
+                                            (pz - origin.z()) * inv_h);
+        unknown += s == kUnknown;
+        occupied += s == kOccupied;
+      }
+      n.unknown += unknown;
+      n.occupied += occupied;
+      if (stop_at_occupied && occupied > 0) return n;
+    }
   }
   return n;
 }
@@ -161,9 +218,19 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   if (margin < 0.0) return CertainRejection::kTable;
   // The palm, the camera and the open fingers at the grasp (voxel states: observed occupied is
   // certain; the fingers' closing sweep may push a neighbour and is a feature).
-  const Counts palm = count_states(palm_, c, R);
-  const Counts camera = count_states(camera_, c, R);
-  if (palm.occupied > 0 || camera.occupied > 0) return CertainRejection::kOccupied;
+  // The open fingers standing in occupied space (the first step of the finger paths below) is
+  // the same rejection and cheaper: tested first.
+  for (int side = -1; side <= 1; side += 2) {
+    const Eigen::Vector3d dir = side * y;
+    const double t = 0.5 * W;
+    if (t > half + s.contact_tolerance && f.fine_state(c + t * dir) == kOccupied)
+      return CertainRejection::kOccupied;
+  }
+  // Complete unless occupied.
+  const Counts palm = count_states(palm_, c, R, true);
+  if (palm.occupied > 0) return CertainRejection::kOccupied;
+  const Counts camera = count_states(camera_, c, R, true);
+  if (camera.occupied > 0) return CertainRejection::kOccupied;
   std::array<Eigen::Vector3d, 2> contacts = {c - half * y, c + half * y};
   // Finger paths from full opening to the contacts.
   int path_total = 0, path_unknown = 0, path_occupied = 0;
@@ -188,12 +255,10 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
     const Aabb box(
         Eigen::Vector3d(-hand.finger_half_x, side < 0 ? -outer : inner, hand.finger_base_z),
         Eigen::Vector3d(hand.finger_half_x, side < 0 ? -inner : outer, hand.finger_tip_z));
-    const Counts k = count_states(box_lattice(box, o_.feature_spacing_voxels * h_), c, R);
-    sweep.total += k.total;
-    sweep.unknown += k.unknown;
-    sweep.occupied += k.occupied;
+    sweep.add(count_states(lattice_box(box, o_.feature_spacing_voxels * h_), c, R, false));
   }
-  const Counts fingers = count_states(approach_fingers_, c, R);
+  Counts fingers;
+  for (const LatticeBox& b : approach_fingers_) fingers.add(count_states(b, c, R, false));
   // Contact normals and tilts.
   double cos_n[2], tan2[2], grad = 0.0;
   for (int i = 0; i < 2; ++i) {
@@ -288,19 +353,40 @@ bool FeatureEvaluator::descent_clear(const Grasp& g) const {
   const AntipodalOptions& s = o_.sampler;
   const Eigen::Matrix3d R = g.pose.linear();
   const Eigen::Vector3d c = g.pose.translation();
-  // From the pregrasp straight up in steps of a voxel.
+  // From the pregrasp straight up in steps of a voxel: the heights of the hand's origin.
   const double top = s.table_height + o_.descent_height;
-  const MapField& f = analytic_.field();
+  std::vector<double> heights;
   for (double dz = 0.0;; dz += h_) {
-    const Eigen::Vector3d base = c + Eigen::Vector3d(0, 0, dz);
-    for (const auto& lattice : descent_)
-      for (const Eigen::Vector3d& o : lattice) {
-        const Eigen::Vector3d p = base + R * o;
-        if (p.z() < s.table_height) continue;  // the table is the certain test's job
-        if (f.state(p) == kOccupied) return false;
-      }
+    heights.push_back(c.z() + dz);
     if (c.z() + dz - s.approach_sweep >= top) break;
   }
+  const MapField& f = analytic_.field();
+  const Eigen::Vector3d& origin = f.origin();
+  const double inv_h = f.inv_voxel_size();
+  // Every lattice point rises through one column of voxels (x and y do not change with the
+  // height, z grows monotonically), so one prefix count per column settles most points; only
+  // points whose z range holds an occupied voxel are stepped through as before.
+  const double gz_table = (s.table_height - origin.z()) * inv_h;
+  const double bx = c.x() + 0.0, by = c.y() + 0.0;  // as c + (0, 0, dz)
+  for (const auto& lattice : descent_)
+    for (const Eigen::Vector3d& o : lattice) {
+      const Eigen::Vector3d ro = R * o;
+      const double gx = ((bx + ro.x()) - origin.x()) * inv_h;
+      const double gy = ((by + ro.y()) - origin.y()) * inv_h;
+      if (!(gx >= 0 && gy >= 0 && gx < n_ && gy < n_)) continue;  // free at every height
+      const double gz_hi = ((heights.back() + ro.z()) - origin.z()) * inv_h;
+      const double gz_lo = std::max(((heights.front() + ro.z()) - origin.z()) * inv_h, gz_table);
+      if (!(gz_hi >= 0) || !(gz_lo < n_)) continue;
+      const int k0 = gz_lo > 0 ? static_cast<int>(gz_lo) : 0;
+      const int k1 = std::min(n_ - 1, static_cast<int>(gz_hi));
+      const int i = static_cast<int>(gx), j = static_cast<int>(gy);
+      if (k0 > k1 || !column_occupied(i, j, k0, k1)) continue;
+      for (const double z : heights) {
+        const double pz = z + ro.z();
+        if (pz < s.table_height) continue;  // the table is the certain test's job
+        if (f.grid_state(gx, gy, (pz - origin.z()) * inv_h) == kOccupied) return false;
+      }
+    }
   return true;
 }
 

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include "antipodal_evaluator.hpp"
+#include "hand_lattice.hpp"
 #include "nbvgrasp/grasp/learned_detector.hpp"
 
 namespace nbvgrasp::grasp::detail {
@@ -31,16 +32,32 @@ class FeatureEvaluator {
  private:
   struct Counts {
     int total = 0, unknown = 0, occupied = 0;
+    void add(const Counts& k) {
+      total += k.total;
+      unknown += k.unknown;
+      occupied += k.occupied;
+    }
   };
-  Counts count_states(const std::vector<Eigen::Vector3d>& lattice, const Eigen::Vector3d& c,
-                      const Eigen::Matrix3d& R) const;
+  /// Voxel states of the lattice points c + R * o. `stop_at_occupied`: return at the first
+  /// occupied point (the counts are then incomplete; only occupied > 0 is meaningful).
+  Counts count_states(const LatticeBox& lattice, const Eigen::Vector3d& c, const Eigen::Matrix3d& R,
+                      bool stop_at_occupied) const;
+  /// Whether the column (i, j) holds an observed occupied voxel in z indices [k0, k1].
+  bool column_occupied(int i, int j, int k0, int k1) const {
+    const std::size_t base = (static_cast<std::size_t>(i) * n_ + j) * (n_ + 1);
+    return occupied_below_[base + k1 + 1] != occupied_below_[base + k0];
+  }
 
   const LearnedDetectorOptions& o_;
   Evaluator analytic_;
   double h_;
-  std::vector<Eigen::Vector3d> palm_, camera_, approach_fingers_;
+  int n_;
+  LatticeBox palm_, camera_;
+  std::vector<LatticeBox> approach_fingers_;
   std::vector<std::vector<Eigen::Vector3d>> descent_;  ///< palm, camera, fingers at full opening
   std::vector<std::pair<double, double>> normal_offsets_;  ///< contact-normal samples on the pad
+  /// Per column (i, j): the number of occupied voxels below z index k, k = 0 .. n.
+  std::vector<int> occupied_below_;
 };
 
 }  // namespace nbvgrasp::grasp::detail

@@ -89,12 +89,17 @@ class MapField {
 
   // State of the voxel containing p; outside the grid: free (the table is the caller's test).
   std::uint8_t state(const Eigen::Vector3d& p) const {
-    const double gx = (p.x() - origin_.x()) * inv_h_;
-    const double gy = (p.y() - origin_.y()) * inv_h_;
-    const double gz = (p.z() - origin_.z()) * inv_h_;
+    return grid_state((p.x() - origin_.x()) * inv_h_, (p.y() - origin_.y()) * inv_h_,
+                      (p.z() - origin_.z()) * inv_h_);
+  }
+  // state() of the point at grid coordinates (p - origin) / voxel, computed as there.
+  std::uint8_t grid_state(double gx, double gy, double gz) const {
     if (!(gx >= 0 && gy >= 0 && gz >= 0 && gx < n_ && gy < n_ && gz < n_)) return kFree;
     return state_[lin(static_cast<int>(gx), static_cast<int>(gy), static_cast<int>(gz))];
   }
+  std::uint8_t voxel_state(int i, int j, int k) const { return state_[lin(i, j, k)]; }
+  const Eigen::Vector3d& origin() const { return origin_; }
+  double inv_voxel_size() const { return inv_h_; }
 
   bool observed(const Eigen::Vector3d& p) const {
     const double gx = (p.x() - origin_.x()) * inv_h_;
