@@ -128,35 +128,29 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
       int* col = &occupied_below_[(static_cast<std::size_t>(i) * n_ + j) * (n_ + 1)];
       for (int k = 0; k < n_; ++k) col[k + 1] = col[k] + (f.voxel_state(i, j, k) == kOccupied);
     }
+  // Summed-volume table of the voxels that are not free.
   const std::size_t side = static_cast<std::size_t>(n_) + 1;
-  box_sums_.assign(2 * side * side * side, 0);
-  auto at = [&](int i, int j, int k) { return &box_sums_[2 * ((i * side + j) * side + k)]; };
+  nonfree_sums_.assign(side * side * side, 0);
+  auto at = [&](std::size_t i, std::size_t j, std::size_t k) -> int& {
+    return nonfree_sums_[(i * side + j) * side + k];
+  };
   for (int i = 1; i <= n_; ++i)
     for (int j = 1; j <= n_; ++j)
-      for (int k = 1; k <= n_; ++k) {
-        const std::uint8_t st = f.voxel_state(i - 1, j - 1, k - 1);
-        const int own[2] = {st == kUnknown, st == kOccupied};
-        for (int t = 0; t < 2; ++t)
-          at(i, j, k)[t] = own[t] + at(i - 1, j, k)[t] + at(i, j - 1, k)[t] + at(i, j, k - 1)[t] -
-                           at(i - 1, j - 1, k)[t] - at(i - 1, j, k - 1)[t] -
-                           at(i, j - 1, k - 1)[t] + at(i - 1, j - 1, k - 1)[t];
-      }
+      for (int k = 1; k <= n_; ++k)
+        at(i, j, k) = (f.voxel_state(i - 1, j - 1, k - 1) != kFree) + at(i - 1, j, k) +
+                      at(i, j - 1, k) + at(i, j, k - 1) - at(i - 1, j - 1, k) -
+                      at(i - 1, j, k - 1) - at(i, j - 1, k - 1) + at(i - 1, j - 1, k - 1);
 }
 
-void FeatureEvaluator::box_counts(const int* lo, const int* hi, int* unknown, int* occupied) const {
-  const std::size_t m = static_cast<std::size_t>(n_) + 1;
-  auto at = [&](int i, int j, int k) { return &box_sums_[2 * ((i * m + j) * m + k)]; };
-  const int i0 = lo[0], j0 = lo[1], k0 = lo[2], i1 = hi[0] + 1, j1 = hi[1] + 1, k1 = hi[2] + 1;
-  const int* a = at(i1, j1, k1);
-  const int* b = at(i0, j1, k1);
-  const int* c = at(i1, j0, k1);
-  const int* d = at(i1, j1, k0);
-  const int* e = at(i0, j0, k1);
-  const int* f = at(i0, j1, k0);
-  const int* g = at(i1, j0, k0);
-  const int* h = at(i0, j0, k0);
-  *unknown = a[0] - b[0] - c[0] - d[0] + e[0] + f[0] + g[0] - h[0];
-  *occupied = a[1] - b[1] - c[1] - d[1] + e[1] + f[1] + g[1] - h[1];
+bool FeatureEvaluator::box_free(const int* lo, const int* hi) const {
+  const std::size_t side = static_cast<std::size_t>(n_) + 1;
+  const int* t = nonfree_sums_.data();
+  const std::size_t i0 = lo[0] * side, i1 = (hi[0] + 1) * side, j0 = lo[1], j1 = hi[1] + 1;
+  const std::size_t k0 = lo[2], k1 = hi[2] + 1;
+  auto at = [&](std::size_t i, std::size_t j, std::size_t k) { return t[(i + j) * side + k]; };
+  return at(i1, j1, k1) - at(i0, j1, k1) - at(i1, j0, k1) - at(i1, j1, k0) + at(i0, j0, k1) +
+             at(i0, j1, k0) + at(i1, j0, k0) - at(i0, j0, k0) ==
+         0;
 }
 
 FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
@@ -205,7 +199,7 @@ FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
       {
         // Each grid coordinate is monotonic in k (sums and products of monotonic terms), so the
         // column's first and last points bound the voxels of all of them: a column in voxels that
-        // are all free, or all unknown, needs no per-point look-up.
+        // are all free needs no per-point look-up.
         const int last = b.n[2] - 1;
         const double g0[3] = {((c.x() + (s0 + z0[0])) - origin.x()) * inv_h,
                               ((c.y() + (s1 + z1[0])) - origin.y()) * inv_h,
@@ -214,23 +208,14 @@ FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
                               ((c.y() + (s1 + z1[last])) - origin.y()) * inv_h,
                               ((c.z() + (x2 + (y2 + z2[last]))) - origin.z()) * inv_h};
         int lo[3], hi[3];
-        bool outside = false, inside = true;
+        bool outside = false;
         for (int a = 0; a < 3; ++a) {
           const double gl = std::min(g0[a], g1[a]), gh = std::max(g0[a], g1[a]);
           if (gh < 0 || gl >= n_) outside = true;
-          if (!(gl >= 0 && gh < n_)) inside = false;
           lo[a] = gl > 0 ? static_cast<int>(gl) : 0;
           hi[a] = gh < n_ ? static_cast<int>(gh) : n_ - 1;
         }
-        if (outside) continue;  // every point outside the grid: free
-        int u = 0, occ = 0;
-        box_counts(lo, hi, &u, &occ);
-        if (u == 0 && occ == 0) continue;
-        const int volume = (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1);
-        if (inside && u == volume) {
-          n.unknown += b.n[2];
-          continue;
-        }
+        if (outside || box_free(lo, hi)) continue;  // every point free (or outside the grid)
       }
       for (int k = 0; k < b.n[2]; ++k) {
         const double px = c.x() + (s0 + z0[k]);

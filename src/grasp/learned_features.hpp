@@ -48,8 +48,8 @@ class FeatureEvaluator {
     return occupied_below_[base + k1 + 1] != occupied_below_[base + k0];
   }
 
-  /// Unknown and occupied voxels in the index box [lo, hi] (inclusive, inside the grid).
-  void box_counts(const int* lo, const int* hi, int* unknown, int* occupied) const;
+  /// Whether every voxel of the index box [lo, hi] (inclusive, inside the grid) is free.
+  bool box_free(const int* lo, const int* hi) const;
 
   const LearnedDetectorOptions& o_;
   Evaluator analytic_;
@@ -61,9 +61,9 @@ class FeatureEvaluator {
   std::vector<std::pair<double, double>> normal_offsets_;  ///< contact-normal samples on the pad
   /// Per column (i, j): the number of occupied voxels below z index k, k = 0 .. n.
   std::vector<int> occupied_below_;
-  /// Summed-volume tables of unknown and occupied voxels, interleaved: entry (i, j, k) counts the
-  /// voxels with indices below (i, j, k), i, j, k = 0 .. n.
-  std::vector<int> box_sums_;
+  /// Summed-volume table of the voxels that are not free: entry (i, j, k) counts those with all
+  /// indices below (i, j, k), i, j, k = 0 .. n.
+  std::vector<int> nonfree_sums_;
 };
 
 }  // namespace nbvgrasp::grasp::detail
