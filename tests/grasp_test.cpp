@@ -3,6 +3,7 @@
 // and from rendered views of a YCB scene, the registry,
 // the semantic grasp filter (eq. 6) and the stability window.
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -333,6 +334,166 @@ TEST(LearnedDetector, LatticePointSumsMatchEigensProduct) {
     if (px != p.x() || py != p.y() || pz != p.z()) ++mismatches;
   }
   EXPECT_EQ(mismatches, 0);
+}
+
+// Brute-force reference of the learned detector's hand-part features and its descent check:
+// every lattice point transformed and looked up on its own, from the TSDF's own arrays.
+class HandPartReference {
+ public:
+  HandPartReference(const perception::TsdfVolume& tsdf, const LearnedDetectorOptions& o)
+      : tsdf_(tsdf), o_(o), spacing_(o.feature_spacing_voxels * tsdf.grid().voxel_size()) {}
+
+  struct Counts {
+    int total = 0, unknown = 0, occupied = 0;
+  };
+
+  // MapField's voxel state of p: 0 free, 1 occupied, 2 unknown (free outside the grid).
+  int state(const Vector3d& p) const {
+    const GridSpec& g = tsdf_.grid();
+    const int n = g.resolution();
+    const double h = g.voxel_size();
+    const Vector3d q = (p - g.origin()) / h;
+    for (int a = 0; a < 3; ++a)
+      if (!(q[a] >= 0 && q[a] < n)) return 0;
+    const int i = static_cast<int>(q.x()), j = static_cast<int>(q.y()), k = static_cast<int>(q.z());
+    const std::size_t idx = (static_cast<std::size_t>(i) * n + j) * n + k;
+    if (g.origin().z() + (k + 0.5) * h < o_.sampler.table_height) return 1;
+    if (!(tsdf_.weights()[idx] > 0.0f)) return 2;
+    return tsdf_.values()[idx] > 0.0f ? 0 : 1;
+  }
+
+  std::vector<Vector3d> lattice(const Aabb& box) const {
+    std::vector<Vector3d> pts;
+    int n[3];
+    const Vector3d ext = box.extents();
+    for (int a = 0; a < 3; ++a)
+      n[a] = std::max(2, static_cast<int>(std::ceil(ext[a] / spacing_ - 1e-9)) + 1);
+    const Vector3d d(ext.x() / (n[0] - 1), ext.y() / (n[1] - 1), ext.z() / (n[2] - 1));
+    for (int k = 0; k < n[2]; ++k)
+      for (int i = 0; i < n[0]; ++i)
+        for (int j = 0; j < n[1]; ++j)
+          pts.emplace_back(box.min.x() + d.x() * i, box.min.y() + d.y() * j,
+                           box.min.z() + d.z() * k);
+    return pts;
+  }
+
+  Counts count(const std::vector<Aabb>& boxes, const Pose& pose) const {
+    Counts c;
+    for (const Aabb& box : boxes)
+      for (const Vector3d& o : lattice(box)) {
+        const int s = state(pose.translation() + pose.linear() * o);
+        ++c.total;
+        c.unknown += s == 2;
+        c.occupied += s == 1;
+      }
+    return c;
+  }
+
+  // Features 17-22: palm, camera, approach fingers (unknown, occupied), finger sweep (unknown,
+  // occupied).
+  std::array<float, 6> features(const Grasp& g) const {
+    const AntipodalOptions& s = o_.sampler;
+    const HandModel& hand = s.hand;
+    const double W = hand.max_width;
+    Aabb palm = hand.palm, cam = hand.camera;
+    palm.min.z() -= s.approach_sweep;
+    cam.min.z() -= s.approach_sweep;
+    std::vector<Aabb> fingers, sweep;
+    for (int side = -1; side <= 1; side += 2) {
+      Aabb f = hand.finger(W, side);
+      f.max.z() = f.min.z();
+      f.min.z() -= s.approach_sweep;
+      fingers.push_back(f);
+      const double inner = 0.5 * g.width + s.contact_tolerance;
+      const double outer = 0.5 * W + hand.finger_thickness;
+      if (outer <= inner) continue;
+      sweep.emplace_back(
+          Vector3d(-hand.finger_half_x, side < 0 ? -outer : inner, hand.finger_base_z),
+          Vector3d(hand.finger_half_x, side < 0 ? -inner : outer, hand.finger_tip_z));
+    }
+    const Counts p = count({palm}, g.pose);
+    const Counts c = hand.include_camera ? count({cam}, g.pose) : Counts();
+    const Counts f = count(fingers, g.pose);
+    const Counts w = count(sweep, g.pose);
+    auto frac = [](int num, int den) {
+      return static_cast<float>(den > 0 ? static_cast<double>(num) / den : 0.0);
+    };
+    return {frac(p.unknown, p.total),  frac(c.unknown, c.total), frac(f.unknown, f.total),
+            frac(f.occupied, f.total), frac(w.unknown, w.total), frac(w.occupied, w.total)};
+  }
+
+  bool descent_clear(const Grasp& g) const {
+    const AntipodalOptions& s = o_.sampler;
+    const Vector3d m = Vector3d::Constant(o_.approach_margin);
+    const Vector3d c = g.pose.translation();
+    const double top = s.table_height + o_.descent_height;
+    const double h = tsdf_.grid().voxel_size();
+    for (const Aabb& part : s.hand.parts(s.hand.max_width)) {
+      Aabb box(part.min - m, part.max + m);
+      box.max.z() = part.max.z();
+      box.min.z() -= s.approach_sweep;
+      box.max.z() -= s.approach_sweep;
+      for (const Vector3d& o : lattice(box))
+        for (double dz = 0.0;; dz += h) {
+          const Vector3d p = c + Vector3d(0, 0, dz) + g.pose.linear() * o;
+          if (p.z() >= s.table_height && state(p) == 1) return false;
+          if (c.z() + dz - s.approach_sweep >= top) break;
+        }
+    }
+    return true;
+  }
+
+ private:
+  const perception::TsdfVolume& tsdf_;
+  const LearnedDetectorOptions& o_;
+  double spacing_;
+};
+
+TEST(LearnedDetector, HandPartFeaturesAndDescentMatchABruteForceReference) {
+  // The cube seen from above, and the YCB scene data/scenes/occluded_soup_can.json from three
+  // views (bm_grasp's map: much of it unknown, clutter that fails descents).
+  const ObjectCatalog catalog =
+      ObjectCatalog::load(std::string(NBVGRASP_TEST_DATA_DIR) + "/objects/catalog.json");
+  const sim::Scene scene = sim::load_scene(
+      std::string(NBVGRASP_TEST_DATA_DIR) + "/scenes/occluded_soup_can.json", catalog);
+  const sim::RgbdRenderer renderer(scene, catalog);
+  perception::TsdfVolume ycb_map(config());
+  const auto& cam = config().camera;
+  for (const auto& [az, el] : {std::pair{180.0, 40.0}, {120.0, 60.0}, {240.0, 60.0}}) {
+    const Pose T = view(az, el);
+    const sim::RgbdFrame f =
+        renderer.render(T, cam.intrinsics, cam.near, cam.far, sim::RenderChannels::kDepthInstance);
+    ycb_map.integrate(f.depth, f.intrinsics, T, config().tsdf.max_depth);
+  }
+  int descent_failures = 0;
+  const perception::TsdfVolume* maps[] = {&cube_map(), &ycb_map};
+  for (const perception::TsdfVolume* map : maps) {
+    for (double spacing : {2.0, 1.5}) {
+      LearnedDetectorOptions o;
+      o.feature_spacing_voxels = spacing;
+      LearnedDetector det(o);
+      const HandPartReference ref(*map, o);
+      const auto candidates = det.candidates(*map, false);
+      ASSERT_GT(candidates.size(), 50u);
+      int mismatches = 0, descent_checked = 0;
+      for (std::size_t i = 0; i < candidates.size(); ++i) {
+        const GraspCandidate& c = candidates[i];
+        const std::array<float, 6> want = ref.features(c.grasp);
+        for (int f = 0; f < 6; ++f)
+          if (c.features[17 + f] != want[f]) ++mismatches;
+        if (i % 16 != 0) continue;  // the descent check on a sample (each builds its own field)
+        CertainRejection r = CertainRejection::kNone;
+        const GraspCandidate again = evaluate_learned_candidate(*map, c.grasp.pose, o, &r);
+        if (r != CertainRejection::kNone && r != CertainRejection::kDescent) continue;
+        ++descent_checked;
+        if ((r == CertainRejection::kNone) != ref.descent_clear(again.grasp)) ++mismatches;
+        if (r == CertainRejection::kDescent) ++descent_failures;
+      }
+      EXPECT_EQ(mismatches, 0) << "spacing " << spacing;
+      EXPECT_GT(descent_checked, 5);
+    }
+  }
+  EXPECT_GT(descent_failures, 5);
 }
 
 TEST(LearnedDetector, WithoutAModelDetectThrowsAndCandidatesWork) {
