@@ -189,6 +189,30 @@ FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
   const Eigen::Vector3d& origin = f.origin();
   const double inv_h = f.inv_voxel_size();
   n.total = b.size();
+  {
+    // The whole lattice: its 8 corners bound the grid coordinates of all points (see below).
+    double glo[3], ghi[3];
+    for (int t = 0; t < 8; ++t) {
+      const double x = b.min.x() + b.d.x() * (t & 1 ? b.n[0] - 1 : 0);
+      const double y = b.min.y() + b.d.y() * (t & 2 ? b.n[1] - 1 : 0);
+      const int k = t & 4 ? b.n[2] - 1 : 0;
+      const double g[3] = {((c.x() + ((R(0, 0) * x + R(0, 1) * y) + z0[k])) - origin.x()) * inv_h,
+                           ((c.y() + ((R(1, 0) * x + R(1, 1) * y) + z1[k])) - origin.y()) * inv_h,
+                           ((c.z() + (R(2, 0) * x + (R(2, 1) * y + z2[k]))) - origin.z()) * inv_h};
+      for (int a = 0; a < 3; ++a) {
+        glo[a] = t == 0 ? g[a] : std::min(glo[a], g[a]);
+        ghi[a] = t == 0 ? g[a] : std::max(ghi[a], g[a]);
+      }
+    }
+    int lo[3], hi[3];
+    bool outside = false;
+    for (int a = 0; a < 3; ++a) {
+      if (ghi[a] < 0 || glo[a] >= n_) outside = true;
+      lo[a] = glo[a] > 0 ? static_cast<int>(glo[a]) : 0;
+      hi[a] = ghi[a] < n_ ? static_cast<int>(ghi[a]) : n_ - 1;
+    }
+    if (outside || box_free(lo, hi)) return n;
+  }
   for (int i = 0; i < b.n[0]; ++i) {
     const double x = b.min.x() + b.d.x() * i;
     const double x0 = R(0, 0) * x, x1 = R(1, 0) * x, x2 = R(2, 0) * x;
