@@ -153,6 +153,17 @@ bool FeatureEvaluator::box_free(const int* lo, const int* hi) const {
          0;
 }
 
+bool FeatureEvaluator::voxels_free(const double* glo, const double* ghi) const {
+  for (int a = 0; a < 3; ++a)
+    if (ghi[a] < 0 || glo[a] >= n_) return true;  // every point outside the grid
+  int lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = glo[a] > 0 ? static_cast<int>(glo[a]) : 0;
+    hi[a] = ghi[a] < n_ ? static_cast<int>(ghi[a]) : n_ - 1;
+  }
+  return box_free(lo, hi);
+}
+
 FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
                                                         const Eigen::Vector3d& c,
                                                         const Eigen::Matrix3d& R,
@@ -204,14 +215,7 @@ FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
         ghi[a] = t == 0 ? g[a] : std::max(ghi[a], g[a]);
       }
     }
-    int lo[3], hi[3];
-    bool outside = false;
-    for (int a = 0; a < 3; ++a) {
-      if (ghi[a] < 0 || glo[a] >= n_) outside = true;
-      lo[a] = glo[a] > 0 ? static_cast<int>(glo[a]) : 0;
-      hi[a] = ghi[a] < n_ ? static_cast<int>(ghi[a]) : n_ - 1;
-    }
-    if (outside || box_free(lo, hi)) return n;
+    if (voxels_free(glo, ghi)) return n;
   }
   for (int i = 0; i < b.n[0]; ++i) {
     const double x = b.min.x() + b.d.x() * i;
@@ -231,15 +235,12 @@ FeatureEvaluator::Counts FeatureEvaluator::count_states(const LatticeBox& b,
         const double g1[3] = {((c.x() + (s0 + z0[last])) - origin.x()) * inv_h,
                               ((c.y() + (s1 + z1[last])) - origin.y()) * inv_h,
                               ((c.z() + (x2 + (y2 + z2[last]))) - origin.z()) * inv_h};
-        int lo[3], hi[3];
-        bool outside = false;
+        double glo[3], ghi[3];
         for (int a = 0; a < 3; ++a) {
-          const double gl = std::min(g0[a], g1[a]), gh = std::max(g0[a], g1[a]);
-          if (gh < 0 || gl >= n_) outside = true;
-          lo[a] = gl > 0 ? static_cast<int>(gl) : 0;
-          hi[a] = gh < n_ ? static_cast<int>(gh) : n_ - 1;
+          glo[a] = std::min(g0[a], g1[a]);
+          ghi[a] = std::max(g0[a], g1[a]);
         }
-        if (outside || box_free(lo, hi)) continue;  // every point free (or outside the grid)
+        if (voxels_free(glo, ghi)) continue;
       }
       for (int k = 0; k < b.n[2]; ++k) {
         const double px = c.x() + (s0 + z0[k]);
@@ -446,7 +447,7 @@ bool FeatureEvaluator::descent_clear(const Grasp& g) const {
       const double gz_lo = std::max(((heights.front() + ro.z()) - origin.z()) * inv_h, gz_table);
       if (!(gz_hi >= 0) || !(gz_lo < n_)) continue;
       const int k0 = gz_lo > 0 ? static_cast<int>(gz_lo) : 0;
-      const int k1 = std::min(n_ - 1, static_cast<int>(gz_hi));
+      const int k1 = gz_hi < n_ ? static_cast<int>(gz_hi) : n_ - 1;
       const int i = static_cast<int>(gx), j = static_cast<int>(gy);
       if (k0 > k1 || !column_occupied(i, j, k0, k1)) continue;
       for (const double z : heights) {

@@ -50,6 +50,8 @@ class FeatureEvaluator {
 
   /// Whether every voxel of the index box [lo, hi] (inclusive, inside the grid) is free.
   bool box_free(const int* lo, const int* hi) const;
+  /// Whether every point with grid coordinates in [glo, ghi] is free (or outside the grid).
+  bool voxels_free(const double* glo, const double* ghi) const;
 
   const LearnedDetectorOptions& o_;
   Evaluator analytic_;
