@@ -1,10 +1,13 @@
 // Grasp data (the learned quality's labels): the pregrasp-start execution on hand-built scenes, on
 // both engines, and the generator's determinism, resume and spec errors.
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -99,6 +102,7 @@ class GraspDataGeneratorTest : public ::testing::Test {
   static void TearDownTestSuite() {
     delete catalog_;
     delete model_;
+    for (const std::string& d : dirs_) fs::remove_all(d);
   }
   static experiment::GraspDataSpec small_spec() {
     return experiment::parse_grasp_data_spec(
@@ -107,13 +111,18 @@ class GraspDataGeneratorTest : public ::testing::Test {
         "test spec", test::data_dir());
   }
   static std::string out_dir(const std::string& name) {
-    const fs::path p = fs::temp_directory_path() / ("nbvgrasp_grasp_data_" + name);
+    // Per process: test runs of other checkouts on the same machine use the same names.
+    const fs::path p = fs::temp_directory_path() /
+                       ("nbvgrasp_grasp_data_" + std::to_string(::getpid()) + "_" + name);
     fs::remove_all(p);
+    dirs_.push_back(p.string());
     return p.string();
   }
   static ObjectCatalog* catalog_;
   static robot::PandaModel* model_;
+  static std::vector<std::string> dirs_;
 };
+std::vector<std::string> GraspDataGeneratorTest::dirs_;
 ObjectCatalog* GraspDataGeneratorTest::catalog_ = nullptr;
 robot::PandaModel* GraspDataGeneratorTest::model_ = nullptr;
 
