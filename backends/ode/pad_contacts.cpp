@@ -21,6 +21,11 @@ constexpr double kMaxEdgeDepth = 0.005;
 // A vertex is smooth when every adjacent face normal lies within this angle of its vertex normal
 // (a scanned fruit: a few degrees; a box corner: 55 degrees).
 constexpr double kSmoothAngleDeg = 25.0;
+// Culling tests that skip work only where the exact test gives the same answer: relative margin on
+// squared distances, and an absolute one (m) on distances to a pad edge. Rounding errors are below
+// 1e-15 relative on these centimetre distances.
+constexpr double kCullMargin = 1e-9;
+constexpr double kEdgeCullMargin = 1e-9;
 
 // Closest point of triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5); `interior`
 // tells whether it lies inside the face (not on an edge or a corner).
@@ -126,7 +131,13 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dCon
   candidates_.clear();
   // Object vertices inside the pad. The pad face a vertex meets is the one its surface faces most
   // directly (the pad face normal most opposite to the vertex normal).
+  // The pad centre in the mesh frame: a vertex farther from it than the pad's half diagonal is
+  // outside the pad. The test has a margin far above rounding (1e-9 relative), so it only skips
+  // vertices that the exact test below rejects too.
+  const Eigen::Vector3d box_center_mesh = R.transpose() * (-t);
+  const double outside2 = h.squaredNorm() * (1.0 + kCullMargin);
   for (std::size_t i = 0; i < vertices_.size(); ++i) {
+    if ((vertices_[i] - box_center_mesh).squaredNorm() > outside2) continue;
     const Eigen::Vector3d p = R * vertices_[i] + t;
     const Eigen::Vector3d gap = h - p.cwiseAbs();
     if (gap.minCoeff() <= 0.0) continue;
@@ -155,23 +166,38 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dCon
   }
   // Pad edge and corner points inside the object: against the nearest object face. Faces that can
   // be nearest to a pad point lie within the pad's bounding sphere grown by kMaxEdgeDepth.
-  const Eigen::Vector3d box_center_mesh = R.transpose() * (-t);
   const double reach = h.norm() + kMaxEdgeDepth;
   near_faces_.clear();
-  for (std::size_t f = 0; f < faces_.size(); ++f)
-    if ((centers_[f] - box_center_mesh).norm() <= reach + radii_[f])
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    // Squared distances decide all but the faces within 1e-9 (relative) of the bound; those take
+    // the exact test.
+    const double dd = (centers_[f] - box_center_mesh).squaredNorm();
+    const double bound = reach + radii_[f];
+    const double bound2 = bound * bound;
+    if (dd > bound2 * (1.0 + kCullMargin)) continue;
+    if (dd < bound2 * (1.0 - kCullMargin) ||
+        (centers_[f] - box_center_mesh).norm() <= reach + radii_[f])
       near_faces_.push_back(static_cast<int>(f));
+  }
   if (!near_faces_.empty()) {
     const int steps[3] = {std::max(1, static_cast<int>(std::ceil(2 * h.x() / kEdgeSpacing))),
                           std::max(1, static_cast<int>(std::ceil(2 * h.y() / kEdgeSpacing))),
                           std::max(1, static_cast<int>(std::ceil(2 * h.z() / kEdgeSpacing)))};
+    // The near faces' centres in the pad frame, for the per-edge lists below.
+    near_centers_box_.clear();
+    for (int f : near_faces_) near_centers_box_.push_back(R * centers_[f] + t);
     auto test_point = [&](const Eigen::Vector3d& p_box) {
       const Eigen::Vector3d q = R.transpose() * (p_box - t);  // mesh frame
       double best = kMaxEdgeDepth;
       int best_face = -1;
       bool best_interior = false;
       Eigen::Vector3d best_point = Eigen::Vector3d::Zero();
-      for (int f : near_faces_) {
+      for (int f : edge_faces_) {
+        // The bounding-sphere test, decided by the squared distance where that is certain (the
+        // margin: 1e-9 relative, far above rounding); the exact test otherwise.
+        const double dd = (q - centers_[f]).squaredNorm();
+        const double bound = best + radii_[f];
+        if (dd > bound * bound * (1.0 + kCullMargin)) continue;
         if ((q - centers_[f]).norm() - radii_[f] >= best) continue;
         bool interior = false;
         const auto& fv = faces_[f];
@@ -195,6 +221,18 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dCon
       const int b = (a + 1) % 3, c = (a + 2) % 3;
       for (int sb = -1; sb <= 1; sb += 2)
         for (int sc = -1; sc <= 1; sc += 2) {
+          // The near faces (in their order) that can be within kMaxEdgeDepth of a point of this
+          // edge; the others fail the bounding-sphere test of every point on it (margin 1e-9 m).
+          edge_faces_.clear();
+          for (std::size_t j = 0; j < near_faces_.size(); ++j) {
+            const Eigen::Vector3d& cb = near_centers_box_[j];
+            const double along = std::max(0.0, std::abs(cb[a]) - h[a]);
+            const double d2 = along * along + (cb[b] - sb * h[b]) * (cb[b] - sb * h[b]) +
+                              (cb[c] - sc * h[c]) * (cb[c] - sc * h[c]);
+            const double bound = kMaxEdgeDepth + radii_[near_faces_[j]] + kEdgeCullMargin;
+            if (d2 <= bound * bound) edge_faces_.push_back(near_faces_[j]);
+          }
+          if (edge_faces_.empty()) continue;
           const int first = a == 0 ? 0 : 1, last = a == 0 ? steps[a] : steps[a] - 1;
           for (int k = first; k <= last; ++k) {
             Eigen::Vector3d p;

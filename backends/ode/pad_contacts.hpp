@@ -54,6 +54,8 @@ class PadContactMesh {
   double radius_ = 0.0;
   mutable std::vector<Candidate> candidates_;
   mutable std::vector<int> near_faces_;
+  mutable std::vector<Eigen::Vector3d> near_centers_box_;  // near faces' centres, pad frame
+  mutable std::vector<int> edge_faces_;                    // near faces that can touch one edge
 };
 
 }  // namespace nbvgrasp::backends::ode_internal
