@@ -818,6 +818,12 @@ void OdeBackend::check_health() {
     const Eigen::Vector3d p = vec(dBodyGetPosition(b.ode));
     const Eigen::Vector3d v = vec(dBodyGetLinearVel(b.ode));
     const Eigen::Vector3d w = vec(dBodyGetAngularVel(b.ode));
+    // The common case first, without a stream (twice per step for every body).
+    if (p.allFinite() && v.allFinite() && w.allFinite() &&
+        from_ode_rotation(dBodyGetRotation(b.ode)).allFinite() &&
+        !(p.norm() > setup_copy_.max_distance) && !(v.norm() > setup_copy_.max_speed) &&
+        !(w.norm() > setup_copy_.max_angular_speed))
+      continue;
     std::ostringstream why;
     if (!p.allFinite() || !v.allFinite() || !w.allFinite() ||
         !from_ode_rotation(dBodyGetRotation(b.ode)).allFinite())
