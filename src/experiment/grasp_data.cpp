@@ -59,9 +59,16 @@ T read(const YAML::Node& node, const std::string& field, const std::string& sour
   }
 }
 
-// One scene's labels, as JSON lines (no trailing newline after the last).
+// One scene's labels: JSON lines (no trailing newline after the last) and their counts, so that
+// the writer need not parse them again.
+struct SceneLabels {
+  std::string text;
+  std::size_t labels = 0;
+  std::size_t positives = 0;
+};
+
 // *wall_s: time spent executing grasps (added to).
-std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalog& catalog,
+SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalog& catalog,
                         const robot::PandaModel& robot, const GraspDataOptions& options,
                         double* wall_s) {
   const std::string name = scene_name(spec, index);
@@ -156,7 +163,8 @@ std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
 
   json views_json = json::array();
   for (const Pose& T : views) views_json.push_back(pose_array(T));
-  std::string text;
+  SceneLabels out;
+  std::string& text = out.text;
   for (std::size_t n = 0; n < chosen.size(); ++n) {
     const std::size_t ci = chosen[n];
     const grasp::GraspCandidate& c = candidates[ci];
@@ -187,8 +195,10 @@ std::string label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
                  {"last_of_scene", n + 1 == chosen.size()}};
     if (!text.empty()) text += '\n';
     text += line.dump(-1, ' ', false, json::error_handler_t::replace);
+    ++out.labels;
+    if (outcome.success()) ++out.positives;
   }
-  return text;
+  return out;
 }
 
 }  // namespace
@@ -365,21 +375,16 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
   const auto t0 = std::chrono::steady_clock::now();
   // Results arrive out of order with several workers; they are written in scene order so the file
   // does not depend on --jobs.
-  std::map<std::size_t, std::string> arrived;
+  std::map<std::size_t, SceneLabels> arrived;
   std::size_t next_write = 0, next_task = 0;
   auto write_ready = [&]() {
     while (arrived.count(next_write)) {
-      const std::string& text = arrived[next_write];
-      if (!text.empty()) {
-        out << text << "\n";
+      const SceneLabels& scene = arrived[next_write];
+      if (!scene.text.empty()) {
+        out << scene.text << "\n";
         out.flush();
-        std::istringstream lines(text);
-        std::string l;
-        while (std::getline(lines, l)) {
-          const json j = json::parse(l);
-          ++summary.labels;
-          summary.positives += j.at("label").get<int>();
-        }
+        summary.labels += scene.labels;
+        summary.positives += scene.positives;
       }
       arrived.erase(next_write);
       ++next_write;
@@ -403,8 +408,9 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
         [&](std::size_t t) {
           try {
             double wall = 0.0;
-            const std::string text = run(t, &wall);
-            return "ok " + std::to_string(wall) + "\n" + text;
+            const SceneLabels scene = run(t, &wall);
+            return "ok " + std::to_string(wall) + " " + std::to_string(scene.labels) + " " +
+                   std::to_string(scene.positives) + "\n" + scene.text;
           } catch (const std::exception& e) {
             return std::string("error\n") + e.what();
           }
@@ -416,17 +422,22 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
         [&](std::size_t t, const std::string& result) {
           if (result.rfind("ok ", 0) == 0) {
             const std::size_t eol = result.find('\n');
-            summary.label_cpu_s += std::stod(result.substr(3, eol - 3));
-            arrived[t] = result.substr(eol + 1);
+            std::istringstream header(result.substr(3, eol - 3));
+            double wall = 0.0;
+            SceneLabels scene;
+            header >> wall >> scene.labels >> scene.positives;
+            summary.label_cpu_s += wall;
+            scene.text = result.substr(eol + 1);
+            arrived[t] = std::move(scene);
           } else {
             failures[t] = result.substr(result.find('\n') + 1);
-            arrived[t] = "";
+            arrived[t] = SceneLabels();
           }
           write_ready();
         },
         [&](std::size_t t, const std::string& why) {
           failures[t] = why;
-          arrived[t] = "";
+          arrived[t] = SceneLabels();
           write_ready();
         });
     if (!failures.empty())
