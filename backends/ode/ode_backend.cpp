@@ -167,7 +167,10 @@ Inertial to_inertial(const robot::LinkInertial& li) {
 }
 
 // Triangle data of one catalog mesh. ODE does not copy the buffers: they live as long as the
-// backend.
+// data. Read-only once built (ODE keeps per-geom collision state in the geom, not here), so every
+// backend of the process shares it: the trimesh build (OPCODE's AABB tree, edge flags) and the
+// contact meshes were most of a grasp-data backend's construction. The contact meshes' scratch
+// state is used only inside collide(), which holds ode_global_mutex().
 struct MeshData {
   std::vector<double> vertices;
   std::vector<dTriIndex> indices;
@@ -175,6 +178,60 @@ struct MeshData {
   std::unique_ptr<ode_internal::TableContactMesh> table;  // its contacts with the table plane
   std::unique_ptr<ode_internal::PadContactMesh> pad;      // its contacts with the finger pads
 };
+
+// The process's meshes by object id (a list: the same id may name different meshes, e.g. two
+// catalogs); an entry is reused only when its vertex and index arrays are equal to the request's.
+// Never freed (a few hundred kB per mesh); past kMaxCachedMeshes a mesh is built for its backend
+// only. Guarded by ode_global_mutex().
+constexpr std::size_t kMaxCachedMeshes = 256;
+
+struct MeshCache {
+  std::map<std::string, std::vector<std::shared_ptr<const MeshData>>> by_id;
+  std::size_t size = 0;
+};
+
+MeshCache& mesh_cache() {
+  static MeshCache* cache = new MeshCache;  // leaked on purpose: no ODE calls at static teardown
+  return *cache;
+}
+
+void destroy_mesh_data(MeshData* md) {
+  if (md->data) dGeomTriMeshDataDestroy(md->data);
+  delete md;
+}
+
+// The shared data of `mesh` (caller holds ode_global_mutex()).
+std::shared_ptr<const MeshData> mesh_data(const std::string& id, const TriangleMesh& mesh) {
+  std::vector<double> vertices;
+  vertices.reserve(3 * mesh.vertices.size());
+  for (const auto& v : mesh.vertices) vertices.insert(vertices.end(), {v.x(), v.y(), v.z()});
+  std::vector<dTriIndex> indices;
+  indices.reserve(3 * mesh.faces.size());
+  for (const auto& f : mesh.faces)
+    for (int k = 0; k < 3; ++k) indices.push_back(static_cast<dTriIndex>(f[k]));
+  MeshCache& cache = mesh_cache();
+  auto& entries = cache.by_id[id];
+  for (const auto& e : entries)
+    if (e->vertices == vertices && e->indices == indices) return e;
+  std::shared_ptr<MeshData> md(new MeshData, destroy_mesh_data);
+  md->vertices = std::move(vertices);
+  md->indices = std::move(indices);
+  md->data = dGeomTriMeshDataCreate();
+  dGeomTriMeshDataBuildDouble(md->data, md->vertices.data(), 3 * sizeof(double),
+                              static_cast<int>(mesh.vertices.size()), md->indices.data(),
+                              static_cast<int>(md->indices.size()), 3 * sizeof(dTriIndex));
+  dGeomTriMeshDataPreprocess2(
+      md->data,
+      (1U << dTRIDATAPREPROCESS_BUILD_CONCAVE_EDGES) | (1U << dTRIDATAPREPROCESS_BUILD_FACE_ANGLES),
+      nullptr);
+  md->table = std::make_unique<ode_internal::TableContactMesh>(md->vertices, md->indices);
+  md->pad = std::make_unique<ode_internal::PadContactMesh>(md->vertices, md->indices);
+  if (cache.size < kMaxCachedMeshes) {
+    entries.push_back(md);
+    ++cache.size;
+  }
+  return md;
+}
 
 // One reported body. Several reported bodies may share an ODE body (link 7 and the hand).
 struct Body {
@@ -273,7 +330,7 @@ class OdeBackend final : public BackendBodies {
   };
   std::deque<GeomInfo> geom_infos_;
   std::vector<dGeomID> geoms_;
-  std::deque<MeshData> meshes_;
+  std::vector<std::shared_ptr<const MeshData>> meshes_;  // shared with the process's cache
 
   // Robot.
   std::array<dJointID, 7> hinges_{};
@@ -333,7 +390,7 @@ OdeBackend::~OdeBackend() {
   std::lock_guard<std::mutex> lock(ode_global_mutex());
   dJointGroupDestroy(contact_group_);
   for (dGeomID g : geoms_) dGeomDestroy(g);
-  for (auto& m : meshes_) dGeomTriMeshDataDestroy(m.data);
+  meshes_.clear();  // under the lock: an uncached mesh's data is destroyed here
   dSpaceDestroy(space_);
   dWorldDestroy(world_);
 }
@@ -368,25 +425,8 @@ void OdeBackend::build_objects(const sim::Scene& scene, const ObjectCatalog& cat
     const ObjectInfo& info = catalog.get(so.id);
     auto it = data_by_id.find(so.id);
     if (it == data_by_id.end()) {
-      const TriangleMesh& mesh = catalog.collision_mesh(so.id);
-      MeshData& md = meshes_.emplace_back();
-      md.vertices.reserve(3 * mesh.vertices.size());
-      for (const auto& v : mesh.vertices)
-        md.vertices.insert(md.vertices.end(), {v.x(), v.y(), v.z()});
-      md.indices.reserve(3 * mesh.faces.size());
-      for (const auto& f : mesh.faces)
-        for (int k = 0; k < 3; ++k) md.indices.push_back(static_cast<dTriIndex>(f[k]));
-      md.data = dGeomTriMeshDataCreate();
-      dGeomTriMeshDataBuildDouble(md.data, md.vertices.data(), 3 * sizeof(double),
-                                  static_cast<int>(mesh.vertices.size()), md.indices.data(),
-                                  static_cast<int>(md.indices.size()), 3 * sizeof(dTriIndex));
-      dGeomTriMeshDataPreprocess2(md.data,
-                                  (1U << dTRIDATAPREPROCESS_BUILD_CONCAVE_EDGES) |
-                                      (1U << dTRIDATAPREPROCESS_BUILD_FACE_ANGLES),
-                                  nullptr);
-      md.table = std::make_unique<ode_internal::TableContactMesh>(md.vertices, md.indices);
-      md.pad = std::make_unique<ode_internal::PadContactMesh>(md.vertices, md.indices);
-      it = data_by_id.emplace(so.id, &md).first;
+      meshes_.push_back(mesh_data(so.id, catalog.collision_mesh(so.id)));
+      it = data_by_id.emplace(so.id, meshes_.back().get()).first;
     }
     dBodyID b = dBodyCreate(world_);
     // Catalog meshes are centred on the COM; a non-zero com field would need an offset geom.
