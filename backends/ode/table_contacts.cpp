@@ -1,6 +1,7 @@
 #include "table_contacts.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <limits>
 #include <stdexcept>
@@ -20,7 +21,37 @@ TableContactMesh::TableContactMesh(const std::vector<double>& xyz,
       throw std::invalid_argument("TableContactMesh: corner index outside the vertex array");
     corners_.push_back(static_cast<int>(i));
   }
-  seen_.assign(n, 0u);
+  // Each vertex once, at its first corner, in corner order (the order ODE reports them in).
+  std::vector<char> seen(n, 0);
+  for (std::size_t k = 0; k < corners_.size(); ++k) {
+    const int vi = corners_[k];
+    if (seen[static_cast<std::size_t>(vi)]) continue;
+    seen[static_cast<std::size_t>(vi)] = 1;
+    order_.push_back({vi, static_cast<int>(k)});
+  }
+  // Runs of kChunk consecutive entries with their bounding spheres (mesh frame).
+  for (std::size_t begin = 0; begin < order_.size(); begin += kChunk) {
+    const std::size_t end = std::min(order_.size(), begin + kChunk);
+    double lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::numeric_limits<double>::infinity();
+      hi[a] = -lo[a];
+    }
+    for (std::size_t e = begin; e < end; ++e)
+      for (int a = 0; a < 3; ++a) {
+        const double x = xyz_[3 * static_cast<std::size_t>(order_[e].vertex) + a];
+        lo[a] = std::min(lo[a], x);
+        hi[a] = std::max(hi[a], x);
+      }
+    Chunk ch;
+    for (int a = 0; a < 3; ++a) ch.center[a] = 0.5 * (lo[a] + hi[a]);
+    for (std::size_t e = begin; e < end; ++e) {
+      const double* l = &xyz_[3 * static_cast<std::size_t>(order_[e].vertex)];
+      const double dx = l[0] - ch.center[0], dy = l[1] - ch.center[1], dz = l[2] - ch.center[2];
+      ch.radius = std::max(ch.radius, std::sqrt(dx * dx + dy * dy + dz * dz));
+    }
+    chunks_.push_back(ch);
+  }
 }
 
 int TableContactMesh::collide(dGeomID trimesh, dGeomID plane, int max_contacts,
@@ -37,45 +68,49 @@ int TableContactMesh::collide(dGeomID trimesh, dGeomID plane, int max_contacts,
   if (lowest > p[3] + 1e-6) return 0;
   const dReal* pos = dGeomGetPosition(trimesh);
   const dReal* R = dGeomGetRotation(trimesh);  // 3x4, row-major
-  // Corners in ODE's order until the contacts are full.
-  ++stamp_;
-  if (stamp_ == 0) {  // wrapped: forget every vertex
-    std::fill(seen_.begin(), seen_.end(), 0u);
-    stamp_ = 1;
-  }
+  // Vertices in ODE's order (each once, at its first corner: its triangle is the contact's side1)
+  // until the contacts are full. A run whose bounding sphere lies above the plane (margin 1e-9 m
+  // plus 1e-9 of its radius, far above rounding) has no vertex below it and is skipped.
+  const double normal_length = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
   int count = 0;
-  const int n_corners = static_cast<int>(corners_.size());
-  for (int k = 0; k < n_corners; ++k) {
-    const std::size_t vi = static_cast<std::size_t>(corners_[static_cast<std::size_t>(k)]);
-    // Like ODE, a vertex is tested once, at its first corner (its triangle is the contact's side1).
-    if (seen_[vi] == stamp_) continue;
-    seen_[vi] = stamp_;
-    const double* l = &xyz_[3 * vi];
-    double w[3];
-    // The same operations in the same order as ODE (dMultiply0_331, then the translation, then
-    // alpha = p[3] - dot(p, vertex)), so the values are identical.
-    w[0] = R[0] * l[0] + R[1] * l[1] + R[2] * l[2];
-    w[1] = R[4] * l[0] + R[5] * l[1] + R[6] * l[2];
-    w[2] = R[8] * l[0] + R[9] * l[1] + R[10] * l[2];
-    w[0] += pos[0];
-    w[1] += pos[1];
-    w[2] += pos[2];
-    const double depth = p[3] - (p[0] * w[0] + p[1] * w[1] + p[2] * w[2]);
-    if (!(depth > 0)) continue;
-    dContactGeom* c = reinterpret_cast<dContactGeom*>(reinterpret_cast<char*>(contacts) +
-                                                      static_cast<std::ptrdiff_t>(count) * skip);
-    c->pos[0] = w[0];
-    c->pos[1] = w[1];
-    c->pos[2] = w[2];
-    c->normal[0] = p[0];
-    c->normal[1] = p[1];
-    c->normal[2] = p[2];
-    c->depth = depth;
-    c->g1 = trimesh;
-    c->g2 = plane;
-    c->side1 = k / 3;  // the triangle
-    c->side2 = -1;
-    if (++count >= max_contacts) break;
+  for (std::size_t ci = 0; ci < chunks_.size(); ++ci) {
+    const Chunk& ch = chunks_[ci];
+    const double* m = ch.center;
+    const double cz = p[0] * (R[0] * m[0] + R[1] * m[1] + R[2] * m[2] + pos[0]) +
+                      p[1] * (R[4] * m[0] + R[5] * m[1] + R[6] * m[2] + pos[1]) +
+                      p[2] * (R[8] * m[0] + R[9] * m[1] + R[10] * m[2] + pos[2]);
+    if (cz - p[3] > ch.radius * normal_length * (1.0 + 1e-9) + 1e-9) continue;
+    const std::size_t end = std::min(order_.size(), (ci + 1) * kChunk);
+    for (std::size_t e = ci * kChunk; e < end; ++e) {
+      const std::size_t vi = static_cast<std::size_t>(order_[e].vertex);
+      const int k = order_[e].corner;
+      const double* l = &xyz_[3 * vi];
+      double w[3];
+      // The same operations in the same order as ODE (dMultiply0_331, then the translation, then
+      // alpha = p[3] - dot(p, vertex)), so the values are identical.
+      w[0] = R[0] * l[0] + R[1] * l[1] + R[2] * l[2];
+      w[1] = R[4] * l[0] + R[5] * l[1] + R[6] * l[2];
+      w[2] = R[8] * l[0] + R[9] * l[1] + R[10] * l[2];
+      w[0] += pos[0];
+      w[1] += pos[1];
+      w[2] += pos[2];
+      const double depth = p[3] - (p[0] * w[0] + p[1] * w[1] + p[2] * w[2]);
+      if (!(depth > 0)) continue;
+      dContactGeom* c = reinterpret_cast<dContactGeom*>(reinterpret_cast<char*>(contacts) +
+                                                        static_cast<std::ptrdiff_t>(count) * skip);
+      c->pos[0] = w[0];
+      c->pos[1] = w[1];
+      c->pos[2] = w[2];
+      c->normal[0] = p[0];
+      c->normal[1] = p[1];
+      c->normal[2] = p[2];
+      c->depth = depth;
+      c->g1 = trimesh;
+      c->g2 = plane;
+      c->side1 = k / 3;  // the triangle
+      c->side2 = -1;
+      if (++count >= max_contacts) return count;
+    }
   }
   return count;
 }

@@ -38,10 +38,19 @@ class TableContactMesh {
                      int skip) const;
 
  private:
-  std::vector<double> xyz_;             // float-rounded, 3 per vertex
-  std::vector<int> corners_;            // vertex index per triangle corner
-  mutable std::vector<unsigned> seen_;  // scratch: stamp_ of the call that tested it
-  mutable unsigned stamp_ = 0;
+  std::vector<double> xyz_;   // float-rounded, 3 per vertex
+  std::vector<int> corners_;  // vertex index per triangle corner
+  struct Entry {
+    int vertex;  // vertex index
+    int corner;  // its first corner
+  };
+  std::vector<Entry> order_;  // every vertex once, in the order of its first corner
+  static constexpr std::size_t kChunk = 16;
+  struct Chunk {
+    double center[3] = {0, 0, 0};  // bounding sphere of kChunk consecutive order_ entries
+    double radius = 0.0;
+  };
+  std::vector<Chunk> chunks_;
   mutable std::vector<dContactGeom> all_;  // scratch of collide_spread
 };
 
