@@ -26,6 +26,7 @@ constexpr double kSmoothAngleDeg = 25.0;
 // 1e-15 relative on these centimetre distances.
 constexpr double kCullMargin = 1e-9;
 constexpr double kEdgeCullMargin = 1e-9;
+constexpr double kAbsCullMargin = 1e-12;
 
 // Closest point of triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5); `interior`
 // tells whether it lies inside the face (not on an edge or a corner).
@@ -201,8 +202,15 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dCon
         if ((q - centers_[f]).norm() - radii_[f] >= best) continue;
         bool interior = false;
         const auto& fv = faces_[f];
+        // The distance to the face's plane bounds the distance to the face from below: a face
+        // farther than best (margins as above, plus 1e-12 m for the closest point's rounding)
+        // cannot be nearer.
+        if (std::abs((q - vertices_[fv[0]]).dot(normals_[f])) >
+            best * (1.0 + kCullMargin) + kAbsCullMargin)
+          continue;
         const Eigen::Vector3d c =
             closest_on_triangle(q, vertices_[fv[0]], vertices_[fv[1]], vertices_[fv[2]], &interior);
+        if ((q - c).squaredNorm() > best * best * (1.0 + kCullMargin)) continue;
         const double d = (q - c).norm();
         if (d < best) {
           best = d;
