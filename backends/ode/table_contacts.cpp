@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 
@@ -29,7 +30,43 @@ TableContactMesh::TableContactMesh(const std::vector<double>& xyz,
     seen[static_cast<std::size_t>(vi)] = 1;
     order_.push_back({vi, static_cast<int>(k)});
   }
-  // Runs of kChunk consecutive entries with their bounding spheres (mesh frame).
+  // Runs of kChunk vertices close together: the entries sorted by Morton code over the mesh's box
+  // (collide() sorts what it finds back into corner order), each run with its bounding sphere
+  // (mesh frame).
+  if (!order_.empty()) {
+    double lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::numeric_limits<double>::infinity();
+      hi[a] = -lo[a];
+    }
+    for (const Entry& e : order_)
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], xyz_[3 * static_cast<std::size_t>(e.vertex) + a]);
+        hi[a] = std::max(hi[a], xyz_[3 * static_cast<std::size_t>(e.vertex) + a]);
+      }
+    auto spread = [](std::uint64_t x) {  // 10 bits -> every third bit
+      x &= 0x3ff;
+      x = (x | (x << 16)) & 0x30000ff;
+      x = (x | (x << 8)) & 0x300f00f;
+      x = (x | (x << 4)) & 0x30c30c3;
+      x = (x | (x << 2)) & 0x9249249;
+      return x;
+    };
+    auto code = [&](const Entry& e) {
+      std::uint64_t c = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double extent = std::max(hi[a] - lo[a], 1e-12);
+        const double u = (xyz_[3 * static_cast<std::size_t>(e.vertex) + a] - lo[a]) / extent;
+        c |= spread(static_cast<std::uint64_t>(std::clamp(u * 1023.0, 0.0, 1023.0))) << a;
+      }
+      return c;
+    };
+    std::vector<std::pair<std::uint64_t, Entry>> keyed;
+    for (const Entry& e : order_) keyed.emplace_back(code(e), e);
+    std::stable_sort(keyed.begin(), keyed.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (std::size_t i = 0; i < keyed.size(); ++i) order_[i] = keyed[i].second;
+  }
   for (std::size_t begin = 0; begin < order_.size(); begin += kChunk) {
     const std::size_t end = std::min(order_.size(), begin + kChunk);
     double lo[3], hi[3];
@@ -68,11 +105,12 @@ int TableContactMesh::collide(dGeomID trimesh, dGeomID plane, int max_contacts,
   if (lowest > p[3] + 1e-6) return 0;
   const dReal* pos = dGeomGetPosition(trimesh);
   const dReal* R = dGeomGetRotation(trimesh);  // 3x4, row-major
-  // Vertices in ODE's order (each once, at its first corner: its triangle is the contact's side1)
-  // until the contacts are full. A run whose bounding sphere lies above the plane (margin 1e-9 m
-  // plus 1e-9 of its radius, far above rounding) has no vertex below it and is skipped.
+  // Every vertex once (at its first corner: its triangle is the contact's side1), run by run; a
+  // run whose bounding sphere lies above the plane (margin 1e-9 m plus 1e-9 of its radius, far
+  // above rounding) has no vertex below it and is skipped. The vertices below are then put in
+  // ODE's order (corner order) and the first max_contacts reported.
   const double normal_length = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-  int count = 0;
+  hits_.clear();
   for (std::size_t ci = 0; ci < chunks_.size(); ++ci) {
     const Chunk& ch = chunks_[ci];
     const double* m = ch.center;
@@ -96,21 +134,27 @@ int TableContactMesh::collide(dGeomID trimesh, dGeomID plane, int max_contacts,
       w[2] += pos[2];
       const double depth = p[3] - (p[0] * w[0] + p[1] * w[1] + p[2] * w[2]);
       if (!(depth > 0)) continue;
-      dContactGeom* c = reinterpret_cast<dContactGeom*>(reinterpret_cast<char*>(contacts) +
-                                                        static_cast<std::ptrdiff_t>(count) * skip);
-      c->pos[0] = w[0];
-      c->pos[1] = w[1];
-      c->pos[2] = w[2];
-      c->normal[0] = p[0];
-      c->normal[1] = p[1];
-      c->normal[2] = p[2];
-      c->depth = depth;
-      c->g1 = trimesh;
-      c->g2 = plane;
-      c->side1 = k / 3;  // the triangle
-      c->side2 = -1;
-      if (++count >= max_contacts) return count;
+      hits_.push_back({k, {w[0], w[1], w[2]}, depth});
     }
+  }
+  std::sort(hits_.begin(), hits_.end(),
+            [](const Hit& x, const Hit& y) { return x.corner < y.corner; });
+  int count = 0;
+  for (const Hit& hit : hits_) {
+    dContactGeom* c = reinterpret_cast<dContactGeom*>(reinterpret_cast<char*>(contacts) +
+                                                      static_cast<std::ptrdiff_t>(count) * skip);
+    c->pos[0] = hit.w[0];
+    c->pos[1] = hit.w[1];
+    c->pos[2] = hit.w[2];
+    c->normal[0] = p[0];
+    c->normal[1] = p[1];
+    c->normal[2] = p[2];
+    c->depth = hit.depth;
+    c->g1 = trimesh;
+    c->g2 = plane;
+    c->side1 = hit.corner / 3;  // the triangle
+    c->side2 = -1;
+    if (++count >= max_contacts) break;
   }
   return count;
 }

@@ -44,13 +44,19 @@ class TableContactMesh {
     int vertex;  // vertex index
     int corner;  // its first corner
   };
-  std::vector<Entry> order_;  // every vertex once, in the order of its first corner
+  std::vector<Entry> order_;  // every vertex once, spatially sorted (runs of kChunk)
   static constexpr std::size_t kChunk = 16;
   struct Chunk {
     double center[3] = {0, 0, 0};  // bounding sphere of kChunk consecutive order_ entries
     double radius = 0.0;
   };
   std::vector<Chunk> chunks_;
+  struct Hit {
+    int corner;  // the vertex's first corner
+    double w[3];
+    double depth;
+  };
+  mutable std::vector<Hit> hits_;          // scratch: the vertices below the plane
   mutable std::vector<dContactGeom> all_;  // scratch of collide_spread
 };
 
