@@ -27,6 +27,10 @@ constexpr double kSmoothAngleDeg = 25.0;
 constexpr double kCullMargin = 1e-9;
 constexpr double kEdgeCullMargin = 1e-9;
 constexpr double kAbsCullMargin = 1e-12;
+// The vertex and face lists of a pad position serve every pad centre within this distance (m, in
+// the mesh frame, less a micrometre), so they are rebuilt only when the pad has moved that far
+// relative to the object.
+constexpr double kNearbySlack = 0.003;
 
 // Closest point of triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5); `interior`
 // tells whether it lies inside the face (not on an edge or a corner).
@@ -111,6 +115,34 @@ PadContactMesh::PadContactMesh(const std::vector<double>& xyz,
       if (normals_[f].dot(vertex_normals_[faces_[f][j]]) < cos_smooth) smooth_[faces_[f][j]] = 0;
 }
 
+const PadContactMesh::Nearby& PadContactMesh::nearby_lists(const Eigen::Vector3d& center,
+                                                           double h_norm) const {
+  ++clock_;
+  Nearby* oldest = &nearby_[0];
+  for (Nearby& n : nearby_) {
+    if (n.h_norm == h_norm && (n.center - center).norm() <= kNearbySlack - 1e-6) {
+      n.last_use = clock_;
+      return n;
+    }
+    if (n.last_use < oldest->last_use) oldest = &n;
+  }
+  // Everything that the vertex and face tests of collide() can accept for a pad centre within
+  // kNearbySlack of this one (the same bounds grown by the slack), in index order.
+  Nearby& n = *oldest;
+  n.center = center;
+  n.h_norm = h_norm;
+  n.last_use = clock_;
+  n.vertices.clear();
+  n.faces.clear();
+  for (std::size_t i = 0; i < vertices_.size(); ++i)
+    if ((vertices_[i] - center).norm() <= h_norm + kNearbySlack)
+      n.vertices.push_back(static_cast<int>(i));
+  const double reach = h_norm + kMaxEdgeDepth + kNearbySlack;
+  for (std::size_t f = 0; f < faces_.size(); ++f)
+    if ((centers_[f] - center).norm() <= reach + radii_[f]) n.faces.push_back(static_cast<int>(f));
+  return n;
+}
+
 int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dContactGeom* contacts,
                             int skip) const {
   if (max_contacts <= 0) return 0;
@@ -137,7 +169,9 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dCon
   // vertices that the exact test below rejects too.
   const Eigen::Vector3d box_center_mesh = R.transpose() * (-t);
   const double outside2 = h.squaredNorm() * (1.0 + kCullMargin);
-  for (std::size_t i = 0; i < vertices_.size(); ++i) {
+  const Nearby& nearby = nearby_lists(box_center_mesh, h.norm());
+  for (const int vi : nearby.vertices) {
+    const std::size_t i = static_cast<std::size_t>(vi);
     if ((vertices_[i] - box_center_mesh).squaredNorm() > outside2) continue;
     const Eigen::Vector3d p = R * vertices_[i] + t;
     const Eigen::Vector3d gap = h - p.cwiseAbs();
@@ -169,7 +203,8 @@ int PadContactMesh::collide(dGeomID trimesh, dGeomID box, int max_contacts, dCon
   // be nearest to a pad point lie within the pad's bounding sphere grown by kMaxEdgeDepth.
   const double reach = h.norm() + kMaxEdgeDepth;
   near_faces_.clear();
-  for (std::size_t f = 0; f < faces_.size(); ++f) {
+  for (const int fi : nearby.faces) {
+    const std::size_t f = static_cast<std::size_t>(fi);
     // Squared distances decide all but the faces within 1e-9 (relative) of the bound; those take
     // the exact test.
     const double dd = (centers_[f] - box_center_mesh).squaredNorm();

@@ -16,6 +16,7 @@
 // Backend-internal: ODE's headers stay out of the public include tree.
 
 #include <array>
+#include <cstdint>
 #include <vector>
 
 #include <ode/ode.h>
@@ -56,6 +57,18 @@ class PadContactMesh {
   mutable std::vector<int> near_faces_;
   mutable std::vector<Eigen::Vector3d> near_centers_box_;  // near faces' centres, pad frame
   mutable std::vector<int> edge_faces_;                    // near faces that can touch one edge
+  // Supersets of the vertices and faces that collide() can accept for pad centres near `center`
+  // (see kNearbySlack), a few kept (two pads, objects sharing this mesh), least recently used
+  // replaced. Valid for any geom: they depend only on the geometry.
+  struct Nearby {
+    Eigen::Vector3d center = Eigen::Vector3d::Zero();  // mesh frame
+    double h_norm = -1.0;                              // pad half diagonal they were built for
+    std::uint64_t last_use = 0;
+    std::vector<int> vertices, faces;
+  };
+  mutable std::array<Nearby, 4> nearby_;
+  mutable std::uint64_t clock_ = 0;
+  const Nearby& nearby_lists(const Eigen::Vector3d& center, double h_norm) const;
 };
 
 }  // namespace nbvgrasp::backends::ode_internal
