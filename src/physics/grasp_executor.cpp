@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -91,7 +92,11 @@ class Execution {
   void move_joints(const ArmJoints& q_goal, bool check);
   // Straight TCP line to `goal` at average `speed`; `smooth`: cosine time scaling (zero velocity at
   // both ends, peak acceleration pi^2 v^2 / (2 L)) instead of a constant-speed reference.
-  void move_linear(const Pose& goal, double speed, bool check, bool smooth = false);
+  /// Straight Cartesian move. Returns false (and holds) once the TCP strays farther than
+  /// `max_deviation` from the moving reference: the controller, held back by a joint limit, is
+  /// then driving the hand somewhere else (down into the clutter, in the transit).
+  bool move_linear(const Pose& goal, double speed, bool check, bool smooth = false,
+                   double max_deviation = std::numeric_limits<double>::infinity());
   void hold(double duration) {
     b_.command_joint_positions(b_.joint_positions());
     for (double t = 0; t < duration - 1e-9; t += opt_.control_period) advance();
@@ -151,7 +156,8 @@ void Execution::move_joints(const ArmJoints& q_goal, bool check) {
   }
 }
 
-void Execution::move_linear(const Pose& goal, double speed, bool check, bool smooth) {
+bool Execution::move_linear(const Pose& goal, double speed, bool check, bool smooth,
+                            double max_deviation) {
   robot::CartesianControllerOptions co;
   co.max_linear_speed = 2.0 * speed;
   co.max_angular_speed = 1.0;
@@ -182,6 +188,10 @@ void Execution::move_linear(const Pose& goal, double speed, bool check, bool smo
         ctrl.joint_velocities(b_.joint_positions(), ref, opt_.control_period, ff));
     advance();
     if (check) check_collisions();
+    if (translation_distance(tcp(), ref) > max_deviation) {
+      b_.command_joint_positions(b_.joint_positions());
+      return false;
+    }
   }
   for (double t = 0; t < opt_.settle_timeout; t += opt_.control_period) {
     if (translation_distance(tcp(), goal) < opt_.position_tolerance) break;
@@ -191,6 +201,7 @@ void Execution::move_linear(const Pose& goal, double speed, bool check, bool smo
     if (check) check_collisions();
   }
   b_.command_joint_positions(b_.joint_positions());
+  return true;
 }
 
 void Execution::close_gripper() {
@@ -292,8 +303,9 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
       b_.command_gripper({std::min(max_width, width + opt_.opening_margin), 0.1, 20.0});
       // Straight in Cartesian space, so the hand stays high above the clutter (a joint-space move
       // between a low view pose and the grasp dips the wrist); the joint move only finishes what
-      // the Cartesian controller could not (joint limits on the way).
-      move_linear(T_above, opt_.transit_linear_speed, true);
+      // the Cartesian controller could not (joint limits on the way): it takes over where the hand
+      // strays from the line.
+      move_linear(T_above, opt_.transit_linear_speed, true, false, opt_.transit_max_deviation);
       if (translation_distance(tcp(), T_above) > opt_.blocked_tolerance ||
           rotation_distance(tcp(), T_above) > 0.05)
         move_joints(*best_above, true);

@@ -44,6 +44,10 @@ struct GraspExecutorOptions {
   /// rad/s at most of the reference orientation in Cartesian moves (the controller's cap is 1
   /// rad/s); a move that turns the hand further than its length allows at its speed takes longer.
   double cartesian_angular_speed = 0.5;
+  /// m: the Cartesian transit gives way to the joint-space move once the TCP is this far from its
+  /// reference (a joint limit holds the controller back and it drives the hand off the line, down
+  /// into the clutter).
+  double transit_max_deviation = 0.02;
   /// Grasp-data generation (VGN's protocol): skip the transit and descent; the arm is placed at
   /// the pregrasp (teleported, gripper opening) and any contact there is a collision. Trials keep
   /// the default (false): they execute the whole motion.
