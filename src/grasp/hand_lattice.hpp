@@ -13,27 +13,8 @@
 namespace nbvgrasp::grasp::detail {
 
 // Lattice of points covering a grasp-frame box with spacing <= `spacing` per axis, corners
-// included. Ordered from the box's highest z (nearest the TCP for hand parts behind it) to its
-// lowest, so that collisions near the grasp are found first. visit(point) returns false to stop
-// early.
-template <class Visit>
-void for_each_lattice_point(const Aabb& box, double spacing, Visit&& visit) {
-  if (box.empty()) return;
-  int n[3];
-  const Eigen::Vector3d ext = box.extents();
-  for (int a = 0; a < 3; ++a)
-    n[a] = std::max(2, static_cast<int>(std::ceil(ext[a] / spacing - 1e-9)) + 1);
-  const Eigen::Vector3d d(ext.x() / (n[0] - 1), ext.y() / (n[1] - 1), ext.z() / (n[2] - 1));
-  for (int k = n[2] - 1; k >= 0; --k)
-    for (int i = 0; i < n[0]; ++i)
-      for (int j = 0; j < n[1]; ++j)
-        if (!visit(Eigen::Vector3d(box.min.x() + d.x() * i, box.min.y() + d.y() * j,
-                                   box.min.z() + d.z() * k)))
-          return;
-}
-
-// The lattice of for_each_lattice_point() by its axes: point (i, j, k) is
-// (min.x + d.x * i, min.y + d.y * j, min.z + d.z * k), bit for bit as there; n[a] == 0: empty.
+// included, by its axes: point (i, j, k) is (min.x + d.x * i, min.y + d.y * j, min.z + d.z * k);
+// n[a] == 0: empty.
 struct LatticeBox {
   Eigen::Vector3d min = Eigen::Vector3d::Zero();
   Eigen::Vector3d d = Eigen::Vector3d::Zero();
@@ -53,6 +34,18 @@ inline LatticeBox lattice_box(const Aabb& box, double spacing) {
   b.min = box.min;
   b.d = Eigen::Vector3d(ext.x() / (b.n[0] - 1), ext.y() / (b.n[1] - 1), ext.z() / (b.n[2] - 1));
   return b;
+}
+
+// The points of lattice_box(box, spacing), ordered from the box's highest z (nearest the TCP for
+// hand parts behind it) to its lowest, so that collisions near the grasp are found first.
+// visit(point) returns false to stop early.
+template <class Visit>
+void for_each_lattice_point(const Aabb& box, double spacing, Visit&& visit) {
+  const LatticeBox b = lattice_box(box, spacing);
+  for (int k = b.n[2] - 1; k >= 0; --k)
+    for (int i = 0; i < b.n[0]; ++i)
+      for (int j = 0; j < b.n[1]; ++j)
+        if (!visit(b.point(i, j, k))) return;
 }
 
 inline std::vector<Eigen::Vector3d> box_lattice(const Aabb& box, double spacing) {

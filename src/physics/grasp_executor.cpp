@@ -91,11 +91,11 @@ class Execution {
   }
   void move_joints(const ArmJoints& q_goal, bool check);
   // Straight TCP line to `goal` at average `speed`; `smooth`: cosine time scaling (zero velocity at
-  // both ends, peak acceleration pi^2 v^2 / (2 L)) instead of a constant-speed reference.
-  /// Straight Cartesian move. Returns false (and holds) once the TCP strays farther than
-  /// `max_deviation` from the moving reference: the controller, held back by a joint limit, is
-  /// then driving the hand somewhere else (down into the clutter, in the transit).
-  bool move_linear(const Pose& goal, double speed, bool check, bool smooth = false,
+  // both ends, peak acceleration pi^2 v^2 / (2 L)) instead of a constant-speed reference. Stops
+  // (and holds) once the TCP strays farther than `max_deviation` from the moving reference: the
+  // controller, held back by a joint limit, is then driving the hand somewhere else; the caller
+  // sees the goal not reached.
+  void move_linear(const Pose& goal, double speed, bool check, bool smooth = false,
                    double max_deviation = std::numeric_limits<double>::infinity());
   void hold(double duration) {
     b_.command_joint_positions(b_.joint_positions());
@@ -156,7 +156,7 @@ void Execution::move_joints(const ArmJoints& q_goal, bool check) {
   }
 }
 
-bool Execution::move_linear(const Pose& goal, double speed, bool check, bool smooth,
+void Execution::move_linear(const Pose& goal, double speed, bool check, bool smooth,
                             double max_deviation) {
   robot::CartesianControllerOptions co;
   co.max_linear_speed = 2.0 * speed;
@@ -190,7 +190,7 @@ bool Execution::move_linear(const Pose& goal, double speed, bool check, bool smo
     if (check) check_collisions();
     if (translation_distance(tcp(), ref) > max_deviation) {
       b_.command_joint_positions(b_.joint_positions());
-      return false;
+      return;
     }
   }
   for (double t = 0; t < opt_.settle_timeout; t += opt_.control_period) {
@@ -201,7 +201,6 @@ bool Execution::move_linear(const Pose& goal, double speed, bool check, bool smo
     if (check) check_collisions();
   }
   b_.command_joint_positions(b_.joint_positions());
-  return true;
 }
 
 void Execution::close_gripper() {
