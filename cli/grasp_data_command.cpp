@@ -1,15 +1,21 @@
 // `nbvgrasp grasp-data generate`: physics-labelled grasps on our own scenes and maps (VGN's
-// self-supervised protocol), the training data of the learned grasp quality. docs/GRASPING.md.
+// self-supervised protocol), the training data of the learned grasp quality; `nbvgrasp grasp-data
+// agreement`: two engines' labels of the same grasps compared. docs/GRASPING.md.
 
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "commands.hpp"
 #include "nbvgrasp/backends/register_backends.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/experiment/grasp_data.hpp"
+#include "nbvgrasp/grasp/grasp_dataset.hpp"
+#include "nbvgrasp/grasp/label_agreement.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 
 namespace nbvgrasp::cli {
@@ -57,6 +63,34 @@ void run_grasp_data(const GraspDataCommandOptions& o, const GlobalOptions& g) {
   }
 }
 
+struct AgreementCommandOptions {
+  std::vector<std::string> data;
+  std::vector<std::string> engines{"ode", "simbody"};
+  std::string out;
+  std::size_t min_object_pairs = 20;
+};
+
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  f << text;
+  if (!f) throw InputError(path + ": cannot write");
+}
+
+void run_agreement(const AgreementCommandOptions& o, const GlobalOptions& g) {
+  if (o.engines.size() != 2)
+    throw InputError("grasp-data agreement: --engines takes two engine names, got " +
+                     std::to_string(o.engines.size()));
+  const grasp::GraspDataset data = grasp::load_grasp_datasets(o.data);
+  const grasp::LabelAgreement a = grasp::compare_engine_labels(data, o.engines[0], o.engines[1]);
+  const std::string md = grasp::label_agreement_markdown(a, o.min_object_pairs);
+  if (!o.out.empty()) {
+    std::filesystem::create_directories(o.out);
+    write_file(o.out + "/agreement.md", md);
+    write_file(o.out + "/agreement.json", grasp::label_agreement_json(a) + "\n");
+  }
+  std::cout << (g.json ? grasp::label_agreement_json(a) + "\n" : md);
+}
+
 }  // namespace
 
 void register_grasp_data_command(CLI::App& app, const GlobalOptions& global) {
@@ -78,6 +112,23 @@ void register_grasp_data_command(CLI::App& app, const GlobalOptions& global) {
       ->capture_default_str();
   cmd->add_option("--limit", opts->limit, "Label at most this many pending scenes");
   cmd->callback([opts, &global] { run_grasp_data(*opts, global); });
+
+  auto agree = std::make_shared<AgreementCommandOptions>();
+  CLI::App* ag = top->add_subcommand(
+      "agreement",
+      "Pair two engines' labels of the same grasps (scene, candidate): confusion matrix, Cohen's "
+      "kappa, per outcome type and object (docs/ENGINES.md)");
+  ag->add_option("--data", agree->data, "Dataset directories holding both engines' label files")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  ag->add_option("--engines", agree->engines, "Engine A and engine B")
+      ->expected(2)
+      ->capture_default_str();
+  ag->add_option("--min-object-pairs", agree->min_object_pairs,
+                 "Give an object's kappa from this many pairs on")
+      ->capture_default_str();
+  ag->add_option("--out", agree->out, "Also write agreement.md and agreement.json here");
+  ag->callback([agree, &global] { run_agreement(*agree, global); });
 }
 
 }  // namespace nbvgrasp::cli

@@ -362,5 +362,25 @@ INSTANTIATE_TEST_SUITE_P(Engines, GraspPhysicsTest,
                            return info.param;
                          });
 
+TEST(ExecutableGraspPoses, ThePoseAsGivenUnlessTheTurnedGraspIsAllowed) {
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.4, -0.1, 0.05);
+  ExecutionConfig cfg;
+  cfg.try_turned_grasp = false;
+  const std::vector<Pose> as_posed = sim::executable_grasp_poses(T, cfg);
+  ASSERT_EQ(as_posed.size(), 1u);
+  EXPECT_TRUE(as_posed[0].isApprox(T, 0.0));
+  cfg.try_turned_grasp = true;
+  const std::vector<Pose> both = sim::executable_grasp_poses(T, cfg);
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_TRUE(both[0].isApprox(T, 0.0));
+  // Turned by pi about the approach: same position and approach, x and y reversed.
+  EXPECT_TRUE(both[1].translation().isApprox(T.translation(), 1e-15));
+  EXPECT_TRUE(both[1].linear().col(2).isApprox(T.linear().col(2), 1e-12));
+  EXPECT_TRUE(both[1].linear().col(0).isApprox(-T.linear().col(0), 1e-12));
+  EXPECT_TRUE(both[1].linear().col(1).isApprox(-T.linear().col(1), 1e-12));
+}
+
 }  // namespace
 }  // namespace nbvgrasp

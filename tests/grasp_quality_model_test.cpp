@@ -21,6 +21,7 @@
 #include "nbvgrasp/grasp/grasp_dataset.hpp"
 #include "nbvgrasp/grasp/grasp_quality_metrics.hpp"
 #include "nbvgrasp/grasp/grasp_quality_model.hpp"
+#include "nbvgrasp/grasp/label_agreement.hpp"
 
 namespace nbvgrasp::grasp {
 namespace {
@@ -532,6 +533,159 @@ TEST(GraspModelCli, ErrorsAreOneLineAndNonZero) {
                     (dir / "m.json").string());
   EXPECT_NE(t.exit_code, 0);
   EXPECT_NE(t.output.find("part-000.jsonl:1"), std::string::npos) << t.output;
+}
+
+// ---- paired labels of two engines (grasp-data agreement) ----
+
+// Rows of one engine in memory: (scene, candidate, label, outcome, object).
+struct PairRow {
+  std::string scene;
+  int candidate;
+  int label;
+  std::string outcome;
+  std::string object;
+};
+
+void add_rows(GraspDataset* d, const std::string& engine, const std::vector<PairRow>& rows) {
+  if (d->feature_names.empty()) d->feature_names = {"f0"};
+  for (const PairRow& r : rows) {
+    d->features.push_back(0.0f);
+    d->labels.push_back(r.label);
+    d->groups.push_back(r.scene);
+    d->engines.push_back(engine);
+    d->candidates.push_back(r.candidate);
+    d->analytic_quality.push_back(0.5);
+    d->outcomes.push_back(r.outcome);
+    d->objects.push_back(r.object);
+  }
+}
+
+TEST(LabelAgreement, KappaOfAHandComputedTable) {
+  LabelConfusion c;
+  c.counts[1][1] = 889;  // both hold
+  c.counts[1][0] = 53;   // A holds, B drops
+  c.counts[0][1] = 14;
+  c.counts[0][0] = 244;
+  EXPECT_EQ(c.pairs(), 1200u);
+  EXPECT_DOUBLE_EQ(c.agreement(), 1133.0 / 1200.0);
+  const double p_e = (942.0 * 903.0 + 258.0 * 297.0) / (1200.0 * 1200.0);
+  EXPECT_NEAR(c.kappa(), (1133.0 / 1200.0 - p_e) / (1.0 - p_e), 1e-12);
+  EXPECT_NEAR(c.kappa(), 0.8432, 1e-4);
+}
+
+TEST(LabelAgreement, KappaIsUndefinedWithoutPairsOrWithOneLabelOnly) {
+  LabelConfusion none;
+  EXPECT_TRUE(std::isnan(none.agreement()));
+  EXPECT_TRUE(std::isnan(none.kappa()));
+  LabelConfusion all_hold;
+  all_hold.counts[1][1] = 5;
+  EXPECT_DOUBLE_EQ(all_hold.agreement(), 1.0);
+  EXPECT_TRUE(std::isnan(all_hold.kappa()));
+  LabelConfusion opposite;  // always disagree, balanced: kappa -1
+  opposite.counts[1][0] = 3;
+  opposite.counts[0][1] = 3;
+  EXPECT_DOUBLE_EQ(opposite.kappa(), -1.0);
+}
+
+TEST(LabelAgreement, PairsRowsBySceneAndCandidate) {
+  GraspDataset d;
+  add_rows(&d, "ode",
+           {{"s1", 0, 1, "success", "lemon"},
+            {"s1", 1, 1, "success", "lemon"},
+            {"s1", 2, 0, "collision", "mug"},
+            {"s2", 0, 1, "success", "mug"},
+            {"s2", 9, 1, "success", "mug"}});  // no simbody row
+  add_rows(&d, "simbody",
+           {{"s2", 0, 1, "success", "mug"},  // another order than ODE's
+            {"s1", 2, 0, "collision", "mug"},
+            {"s1", 1, 0, "slipped", "lemon"},
+            {"s1", 0, 1, "success", "lemon"},
+            {"s3", 0, 0, "missed", "mug"}});  // no ODE row
+  const LabelAgreement a = compare_engine_labels(d, "ode", "simbody");
+  EXPECT_EQ(a.overall.pairs(), 4u);
+  EXPECT_EQ(a.overall.counts[1][1], 2u);
+  EXPECT_EQ(a.overall.counts[1][0], 1u);
+  EXPECT_EQ(a.overall.counts[0][0], 1u);
+  EXPECT_EQ(a.same_outcome, 3u);
+  EXPECT_EQ(a.unpaired_a, 1u);
+  EXPECT_EQ(a.unpaired_b, 1u);
+  EXPECT_EQ(a.scenes, 2u);
+  ASSERT_EQ(a.by_outcome_a.count("success"), 1u);
+  EXPECT_EQ(a.by_outcome_a.at("success").pairs, 3u);
+  EXPECT_EQ(a.by_outcome_a.at("success").same_label, 2u);
+  EXPECT_EQ(a.by_outcome_a.at("success").b_outcomes.at("slipped"), 1u);
+  EXPECT_EQ(a.by_object.at("lemon").pairs(), 2u);
+  EXPECT_EQ(a.by_object.at("mug").pairs(), 2u);
+  const std::string md = label_agreement_markdown(a, 2);
+  EXPECT_NE(md.find("| success | 2 | 1 |"), std::string::npos) << md;
+  // Lemon: ODE holds both, Simbody one: chance agreement equals the observed one, kappa 0.
+  EXPECT_NE(md.find("| lemon | 2 | 1 | 2 | 1 | 0.00 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| mug | 2 | 2 | 1 | 1 | 1.00 |"), std::string::npos) << md;
+  const Json j = Json::parse(label_agreement_json(a));
+  EXPECT_EQ(j["overall"]["pairs"], 4);
+  EXPECT_DOUBLE_EQ(j["by_object"]["lemon"]["kappa"].get<double>(), 0.0);
+  EXPECT_EQ(label_agreement_markdown(a, 3).find("| 1.00 |"), std::string::npos);  // too few pairs
+}
+
+TEST(LabelAgreement, RejectsDuplicateRowsSameEnginesAndNoPairs) {
+  GraspDataset d;
+  add_rows(&d, "ode", {{"s1", 0, 1, "success", "x"}, {"s1", 0, 0, "slipped", "x"}});
+  add_rows(&d, "simbody", {{"s1", 0, 1, "success", "x"}});
+  EXPECT_THROW(compare_engine_labels(d, "ode", "simbody"), InputError);
+  EXPECT_THROW(compare_engine_labels(d, "simbody", "simbody"), InputError);
+  GraspDataset apart;
+  add_rows(&apart, "ode", {{"s1", 0, 1, "success", "x"}});
+  add_rows(&apart, "simbody", {{"s2", 0, 1, "success", "x"}});
+  try {
+    compare_engine_labels(apart, "ode", "simbody");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--backend"), std::string::npos) << e.what();
+  }
+}
+
+TEST(GraspDataCli, AgreementPairsTheLabelFilesOfBothEngines) {
+  const fs::path base = test_dir();
+  const fs::path dir = base / "data";
+  write_dataset_json(dir, 1);
+  Json a = row("s1", "ode", 0, 1, {1.0}, 0.5), b = row("s1", "simbody", 0, 0, {1.0}, 0.5);
+  a["object"] = "014_lemon";
+  b["object"] = "014_lemon";
+  write_text(dir / "ode.jsonl", a.dump() + "\n" + row("s1", "ode", 1, 1, {1.0}, 0.5).dump() + "\n");
+  write_text(dir / "simbody.jsonl",
+             b.dump() + "\n" + row("s1", "simbody", 1, 1, {1.0}, 0.5).dump() + "\n");
+  const fs::path out = base / "agreement";
+  const test::CommandResult r =
+      test::run_cli("grasp-data agreement --data " + dir.string() + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("Agreement 50.0 %"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| 014_lemon | 1 | 0 | 1 | 0 | - |"), std::string::npos) << r.output;
+  EXPECT_EQ(Json::parse(read_bytes(out / "agreement.json"))["overall"]["pairs"], 2);
+  EXPECT_EQ(read_bytes(out / "agreement.md"), r.output);
+
+  const test::CommandResult same =
+      test::run_cli("grasp-data agreement --data " + dir.string() + " --engines ode ode");
+  EXPECT_NE(same.exit_code, 0);
+  EXPECT_EQ(std::count(same.output.begin(), same.output.end(), '\n'), 1) << same.output;
+}
+
+TEST(GraspDataset, ObjectIsOptionalButMustBeAString) {
+  const fs::path dir = test_dir() / "data";
+  write_dataset_json(dir, 1);
+  Json named = row("s1", "ode", 0, 1, {1.0}, 0.5);
+  named["object"] = "025_mug";
+  write_text(dir / "a.jsonl", named.dump() + "\n" + row("s1", "ode", 1, 0, {1.0}, 0.5).dump());
+  const GraspDataset d = load_grasp_dataset(dir.string());
+  EXPECT_EQ(d.objects, (std::vector<std::string>{"025_mug", ""}));
+  named["object"] = 7;
+  write_text(dir / "a.jsonl", named.dump() + "\n");
+  try {
+    load_grasp_dataset(dir.string());
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("a.jsonl:1: field 'object'"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

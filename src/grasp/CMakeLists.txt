@@ -25,6 +25,7 @@ nbvgrasp_add_module(grasp
     grasp_filter.cpp
     grasp_quality_metrics.cpp
     grasp_quality_model.cpp
+    label_agreement.cpp
     vgn_detector.cpp
   DEPS nbvgrasp_perception
   PRIVATE_DEPS nbvgrasp_grasp_vgn_network nbvgrasp_xgboost nlohmann_json::nlohmann_json)

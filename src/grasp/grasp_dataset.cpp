@@ -129,6 +129,9 @@ void read_label_file(const std::string& path, GraspDataset& data) {
     data.groups.push_back(scene);
     data.engines.push_back(engine);
     data.outcomes.push_back(outcome);
+    const auto object = j.find("object");
+    if (object != j.end() && !object->is_string()) bad_field(at, "object", *object, "a string");
+    data.objects.push_back(object != j.end() ? object->get<std::string>() : std::string());
     data.candidates.push_back(cand.get<int>());
     data.labels.push_back(label.get<int>());
     data.analytic_quality.push_back(aq.get<double>());
@@ -152,6 +155,7 @@ void GraspDataset::append_row(const GraspDataset& other, std::size_t i) {
   candidates.push_back(other.candidates[i]);
   analytic_quality.push_back(other.analytic_quality[i]);
   outcomes.push_back(other.outcomes[i]);
+  objects.push_back(i < other.objects.size() ? other.objects[i] : std::string());
 }
 
 GraspDataset load_grasp_dataset(const std::string& dir) {

@@ -77,9 +77,7 @@ std::vector<grasp::Grasp> ArmGraspReachability::operator()(
     }
     int furthest = 0;
     bool kept = false;
-    for (double flip : {0.0, M_PI}) {
-      if (flip != 0.0 && !execution_.try_turned_grasp) break;
-      const Pose G = g.pose * Eigen::AngleAxisd(flip, Eigen::Vector3d::UnitZ());
+    for (const Pose& G : sim::executable_grasp_poses(g.pose, execution_)) {
       const auto [A, P] = sim::grasp_approach_poses(G, execution_);
       const auto qa = model_.solve_ik(A, robot::Frame::kTcp, q_now, o);
       const auto qp = qa ? model_.solve_ik(P, robot::Frame::kTcp, *qa, o) : std::nullopt;

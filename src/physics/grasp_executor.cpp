@@ -243,8 +243,7 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
     Pose T_grasp = T_grasp_in;
     double best_cost = 1e300;
     std::string why = "no IK solution for the grasp pose";
-    for (int flip = 0; flip < (cfg_.try_turned_grasp ? 2 : 1); ++flip) {
-      const Pose G = T_grasp_in * rot_z(flip ? M_PI : 0.0);
+    for (const Pose& G : executable_grasp_poses(T_grasp_in, cfg_)) {
       const auto [A, P] = grasp_approach_poses(G, cfg_, opt_);
       Pose L = G;
       L.translation().z() += cfg_.lift_height;
@@ -391,6 +390,12 @@ GraspOutcome Execution::run(const Pose& T_grasp_in, double width) {
 }
 
 }  // namespace
+
+std::vector<Pose> executable_grasp_poses(const Pose& T_world_grasp, const ExecutionConfig& config) {
+  std::vector<Pose> out{T_world_grasp};
+  if (config.try_turned_grasp) out.push_back(T_world_grasp * rot_z(M_PI));
+  return out;
+}
 
 GraspApproachPoses grasp_approach_poses(const Pose& T_world_grasp, const ExecutionConfig& config,
                                         const GraspExecutorOptions& options) {

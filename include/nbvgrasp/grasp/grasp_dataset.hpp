@@ -24,6 +24,7 @@ struct GraspDataset {
   std::vector<int> candidates;           ///< candidate index within its scene (detector order)
   std::vector<double> analytic_quality;  ///< the analytic detector's quality in [0, 1]
   std::vector<std::string> outcomes;     ///< "success", "collision", "slipped", ...
+  std::vector<std::string> objects;      ///< the grasp's object id ("" when the line has none)
 
   std::size_t rows() const { return labels.size(); }
   std::size_t num_features() const { return feature_names.size(); }

@@ -68,6 +68,12 @@ GraspApproachPoses grasp_approach_poses(
     const Pose& T_world_grasp, const ExecutionConfig& config,
     const GraspExecutorOptions& options = GraspExecutorOptions());
 
+/// The orientations in which a grasp may be executed: the pose as given, then, with
+/// ExecutionConfig::try_turned_grasp, the same grasp turned by pi about its approach (the hand is
+/// symmetric under that turn but for the camera's side). The executor and the arm's reachability
+/// check both take them in this order.
+std::vector<Pose> executable_grasp_poses(const Pose& T_world_grasp, const ExecutionConfig& config);
+
 /// Executes a grasp on any PhysicsBackend with a robot (engine-agnostic): IK to the pregrasp
 /// (pregrasp_distance behind the grasp along its approach; the grasp turned by pi about its
 /// approach is tried too with ExecutionConfig::try_turned_grasp), joint-space move to above the
