@@ -29,6 +29,7 @@ struct EvalCommandOptions {
   std::string model;
   std::vector<std::string> data;
   std::string engine;
+  std::string kind;
   std::string out;
 };
 
@@ -55,8 +56,8 @@ void run_train(const TrainCommandOptions& o, const GlobalOptions& g) {
 
 void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
   const grasp::GraspQualityModel model = grasp::GraspQualityModel::load(o.model);
-  const grasp::GraspDataset data =
-      grasp::filter_by_engine(grasp::load_grasp_datasets(o.data), o.engine);
+  const grasp::GraspDataset data = grasp::filter_by_kind(
+      grasp::filter_by_engine(grasp::load_grasp_datasets(o.data), o.engine), o.kind);
   if (data.feature_names != model.feature_names())
     throw InputError(o.data[0] + "/dataset.json: feature_names differ from those of the model " +
                      o.model + " (" + std::to_string(data.num_features()) + " vs " +
@@ -64,7 +65,8 @@ void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
                      " features; evaluate on data with the model's features)");
   if (data.rows() == 0)
     throw InputError(o.data[0] + ": no rows" +
-                     (o.engine.empty() ? std::string() : " labelled by engine '" + o.engine + "'"));
+                     (o.engine.empty() ? std::string() : " labelled by engine '" + o.engine + "'") +
+                     (o.kind.empty() ? std::string() : " of scene kind '" + o.kind + "'"));
   const std::vector<double> predicted = model.predict_batch(data.features, data.rows());
   const std::vector<grasp::ScorerMetrics> scorers = {
       grasp::evaluate_scorer("model", predicted, data),
@@ -73,6 +75,7 @@ void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
   info.model_path = o.model;
   info.data_dirs = o.data;
   info.engine = o.engine;
+  info.kind = o.kind;
   experiment::write_grasp_model_report(scorers, info, o.out);
   if (g.json) {
     std::cout << nlohmann::json::parse(experiment::grasp_model_metrics_json(scorers, info)).dump()
@@ -116,6 +119,7 @@ void register_grasp_model_command(CLI::App& app, const GlobalOptions& global) {
   eval->add_option("--model", e->model, "Model file written by `grasp-model train`")->required();
   eval->add_option("--data", e->data, "Grasp dataset directory (repeatable)")->required();
   eval->add_option("--engine", e->engine, "Evaluate only rows labelled by this engine");
+  eval->add_option("--kind", e->kind, "Evaluate only rows of this scene kind (packed, pile)");
   eval->add_option("--out", e->out, "Report directory")->required();
   eval->callback([e, &global] { run_eval(*e, global); });
 }

@@ -509,6 +509,18 @@ TEST(GraspModelCli, TrainAndEvalEndToEnd) {
   EXPECT_GT(metrics["scorers"][0]["auc"].get<double>(), 0.9);
   EXPECT_EQ(metrics["scorers"][0]["reliability"].size(), 10u);
 
+  const test::CommandResult no_piles =
+      test::run_cli("grasp-model eval --model " + model + " --data " + (dir / "test").string() +
+                    " --out " + (dir / "report_pile").string() + " --kind pile");
+  EXPECT_NE(no_piles.exit_code, 0);  // the synthetic scenes are all packed
+  EXPECT_NE(no_piles.output.find("of scene kind 'pile'"), std::string::npos) << no_piles.output;
+  const test::CommandResult packed =
+      test::run_cli("grasp-model eval --model " + model + " --data " + (dir / "test").string() +
+                    " --out " + (dir / "report_packed").string() + " --kind packed");
+  ASSERT_EQ(packed.exit_code, 0) << packed.output;
+  EXPECT_NE(packed.output.find("- scene kind: packed"), std::string::npos) << packed.output;
+  EXPECT_NE(packed.output.find("| model | 120 |"), std::string::npos) << packed.output;
+
   const test::CommandResult json_eval =
       test::run_cli("grasp-model eval --model " + model + " --data " + (dir / "test").string() +
                     " --out " + (dir / "report2").string() + " --json");
@@ -667,6 +679,23 @@ TEST(GraspDataCli, AgreementPairsTheLabelFilesOfBothEngines) {
       test::run_cli("grasp-data agreement --data " + dir.string() + " --engines ode ode");
   EXPECT_NE(same.exit_code, 0);
   EXPECT_EQ(std::count(same.output.begin(), same.output.end(), '\n'), 1) << same.output;
+}
+
+TEST(GraspDataset, FilterByKindKeepsTheRowsOfThatSceneKind) {
+  const fs::path dir = test_dir() / "data";
+  write_dataset_json(dir, 1);
+  Json pile = row("pile-3", "ode", 0, 0, {1.0}, 0.5);
+  pile["kind"] = "pile";
+  Json unnamed = row("x-4", "ode", 0, 1, {1.0}, 0.5);
+  unnamed.erase("kind");
+  write_text(dir / "a.jsonl", row("packed-2", "ode", 0, 1, {1.0}, 0.5).dump() + "\n" + pile.dump() +
+                                  "\n" + unnamed.dump() + "\n");
+  const GraspDataset d = load_grasp_dataset(dir.string());
+  EXPECT_EQ(d.kinds, (std::vector<std::string>{"packed", "pile", ""}));
+  EXPECT_EQ(filter_by_kind(d, "pile").groups, (std::vector<std::string>{"pile-3"}));
+  EXPECT_EQ(filter_by_kind(d, "packed").groups, (std::vector<std::string>{"packed-2"}));
+  EXPECT_EQ(filter_by_kind(d, "").rows(), 3u);
+  EXPECT_EQ(filter_by_kind(d, "tabletop").rows(), 0u);
 }
 
 TEST(GraspDataset, ObjectIsOptionalButMustBeAString) {

@@ -52,6 +52,7 @@ std::string grasp_model_metrics_json(const std::vector<grasp::ScorerMetrics>& sc
   j["model"] = info.model_path;
   j["data"] = info.data_dirs;
   j["engine"] = info.engine.empty() ? json(nullptr) : json(info.engine);
+  j["kind"] = info.kind.empty() ? json(nullptr) : json(info.kind);
   json arr = json::array();
   for (const grasp::ScorerMetrics& m : scorers) {
     json s;
@@ -83,7 +84,8 @@ std::string grasp_model_summary_markdown(const std::vector<grasp::ScorerMetrics>
   md << "# Grasp quality: learned model vs analytic\n\n";
   md << "- model: `" << info.model_path << "`\n";
   for (const std::string& d : info.data_dirs) md << "- data: `" << d << "`\n";
-  md << "- engine: " << (info.engine.empty() ? "all" : info.engine) << "\n\n";
+  md << "- engine: " << (info.engine.empty() ? "all" : info.engine) << "\n";
+  md << "- scene kind: " << (info.kind.empty() ? "all" : info.kind) << "\n\n";
   md << "| scorer | rows | positives | AUC | Brier | best-grasp precision | scenes |\n";
   md << "|---|---:|---:|---:|---:|---:|---:|\n";
   for (const grasp::ScorerMetrics& m : scorers)

@@ -132,6 +132,9 @@ void read_label_file(const std::string& path, GraspDataset& data) {
     const auto object = j.find("object");
     if (object != j.end() && !object->is_string()) bad_field(at, "object", *object, "a string");
     data.objects.push_back(object != j.end() ? object->get<std::string>() : std::string());
+    const auto kind = j.find("kind");
+    if (kind != j.end() && !kind->is_string()) bad_field(at, "kind", *kind, "a string");
+    data.kinds.push_back(kind != j.end() ? kind->get<std::string>() : std::string());
     data.candidates.push_back(cand.get<int>());
     data.labels.push_back(label.get<int>());
     data.analytic_quality.push_back(aq.get<double>());
@@ -156,6 +159,7 @@ void GraspDataset::append_row(const GraspDataset& other, std::size_t i) {
   analytic_quality.push_back(other.analytic_quality[i]);
   outcomes.push_back(other.outcomes[i]);
   objects.push_back(i < other.objects.size() ? other.objects[i] : std::string());
+  kinds.push_back(i < other.kinds.size() ? other.kinds[i] : std::string());
 }
 
 GraspDataset load_grasp_dataset(const std::string& dir) {
@@ -184,13 +188,28 @@ GraspDataset load_grasp_datasets(const std::vector<std::string>& dirs) {
   return all;
 }
 
-GraspDataset filter_by_engine(const GraspDataset& data, const std::string& engine) {
-  if (engine.empty()) return data;
+namespace {
+
+template <class Keep>
+GraspDataset filter_rows(const GraspDataset& data, Keep&& keep) {
   GraspDataset out;
   out.feature_names = data.feature_names;
   for (std::size_t i = 0; i < data.rows(); ++i)
-    if (data.engines[i] == engine) out.append_row(data, i);
+    if (keep(i)) out.append_row(data, i);
   return out;
+}
+
+}  // namespace
+
+GraspDataset filter_by_engine(const GraspDataset& data, const std::string& engine) {
+  if (engine.empty()) return data;
+  return filter_rows(data, [&](std::size_t i) { return data.engines[i] == engine; });
+}
+
+GraspDataset filter_by_kind(const GraspDataset& data, const std::string& kind) {
+  if (kind.empty()) return data;
+  return filter_rows(data,
+                     [&](std::size_t i) { return i < data.kinds.size() && data.kinds[i] == kind; });
 }
 
 }  // namespace nbvgrasp::grasp

@@ -12,6 +12,7 @@ struct GraspModelReportInfo {
   std::string model_path;
   std::vector<std::string> data_dirs;
   std::string engine;  ///< "" = every engine's rows
+  std::string kind;    ///< "" = every scene kind's rows
 };
 
 /// The evaluation report of the learned grasp quality against the analytic baseline

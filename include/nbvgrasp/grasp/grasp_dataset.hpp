@@ -25,6 +25,7 @@ struct GraspDataset {
   std::vector<double> analytic_quality;  ///< the analytic detector's quality in [0, 1]
   std::vector<std::string> outcomes;     ///< "success", "collision", "slipped", ...
   std::vector<std::string> objects;      ///< the grasp's object id ("" when the line has none)
+  std::vector<std::string> kinds;        ///< the scene's kind ("packed", "pile"; "" when none)
 
   std::size_t rows() const { return labels.size(); }
   std::size_t num_features() const { return feature_names.size(); }
@@ -48,5 +49,8 @@ GraspDataset load_grasp_datasets(const std::vector<std::string>& dirs);
 
 /// The rows labelled by `engine` ("ode", "simbody"); an empty engine keeps every row.
 GraspDataset filter_by_engine(const GraspDataset& data, const std::string& engine);
+
+/// The rows of scenes of `kind` ("packed", "pile"); an empty kind keeps every row.
+GraspDataset filter_by_kind(const GraspDataset& data, const std::string& kind);
 
 }  // namespace nbvgrasp::grasp
