@@ -1,0 +1,9 @@
+# Training data of the learned grasp quality (docs/GRASPING.md, "Grasp data"). Seeds 2200-2399 (more training scenes, same protocol):
+# development seeds, disjoint from the evaluation scenes 1000-1099 of the paper's tables.
+name: train2
+kinds: [packed, pile]
+first_seed: 2200
+scenes: 200
+views: {min: 1, max: 6}
+elevation_deg: {min: 30, max: 90}
+grasps_per_scene: 24
