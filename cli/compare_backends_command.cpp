@@ -21,6 +21,7 @@
 #include "nbvgrasp/physics/scene_generator.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
 #include "nbvgrasp/sim/scene.hpp"
+#include "text_output.hpp"
 
 namespace nbvgrasp::cli {
 namespace {
@@ -42,13 +43,6 @@ std::string scene_file_name(int index) {
   std::ostringstream s;
   s << "scene_" << std::setw(3) << std::setfill('0') << index << ".json";
   return s.str();
-}
-
-void write_text(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream f(path);
-  if (!f) throw InputError(path.string() + ": cannot open for writing");
-  f << text;
-  if (!f) throw InputError(path.string() + ": write failed");
 }
 
 void run_compare(const CompareCliOptions& o, const GlobalOptions& g) {

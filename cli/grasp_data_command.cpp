@@ -3,7 +3,6 @@
 // agreement`: two engines' labels of the same grasps compared. docs/GRASPING.md.
 
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -17,6 +16,7 @@
 #include "nbvgrasp/grasp/grasp_dataset.hpp"
 #include "nbvgrasp/grasp/label_agreement.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
+#include "text_output.hpp"
 
 namespace nbvgrasp::cli {
 namespace {
@@ -70,12 +70,6 @@ struct AgreementCommandOptions {
   std::size_t min_object_pairs = 20;
 };
 
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary);
-  f << text;
-  if (!f) throw InputError(path + ": cannot write");
-}
-
 void run_agreement(const AgreementCommandOptions& o, const GlobalOptions& g) {
   if (o.engines.size() != 2)
     throw InputError("grasp-data agreement: --engines takes two engine names, got " +
@@ -83,12 +77,13 @@ void run_agreement(const AgreementCommandOptions& o, const GlobalOptions& g) {
   const grasp::GraspDataset data = grasp::load_grasp_datasets(o.data);
   const grasp::LabelAgreement a = grasp::compare_engine_labels(data, o.engines[0], o.engines[1]);
   const std::string md = grasp::label_agreement_markdown(a, o.min_object_pairs);
+  const std::string json = grasp::label_agreement_json(a) + "\n";
   if (!o.out.empty()) {
     std::filesystem::create_directories(o.out);
-    write_file(o.out + "/agreement.md", md);
-    write_file(o.out + "/agreement.json", grasp::label_agreement_json(a) + "\n");
+    write_text(o.out + "/agreement.md", md);
+    write_text(o.out + "/agreement.json", json);
   }
-  std::cout << (g.json ? grasp::label_agreement_json(a) + "\n" : md);
+  std::cout << (g.json ? json : md);
 }
 
 }  // namespace

@@ -569,6 +569,7 @@ void add_rows(GraspDataset* d, const std::string& engine, const std::vector<Pair
     d->analytic_quality.push_back(0.5);
     d->outcomes.push_back(r.outcome);
     d->objects.push_back(r.object);
+    d->kinds.push_back("packed");
   }
 }
 

@@ -42,6 +42,14 @@ std::string string_field(const Json& j, const char* name, const std::string& at)
   return v.get<std::string>();
 }
 
+// A field that may be absent ("" then) but is a string when present.
+std::string optional_string_field(const Json& j, const char* name, const std::string& at) {
+  const auto it = j.find(name);
+  if (it == j.end()) return std::string();
+  if (!it->is_string()) bad_field(at, name, *it, "a string");
+  return it->get<std::string>();
+}
+
 std::vector<std::string> read_feature_names(const std::string& dir) {
   const std::string path = (fs::path(dir) / "dataset.json").string();
   if (!fs::is_directory(dir))
@@ -129,12 +137,8 @@ void read_label_file(const std::string& path, GraspDataset& data) {
     data.groups.push_back(scene);
     data.engines.push_back(engine);
     data.outcomes.push_back(outcome);
-    const auto object = j.find("object");
-    if (object != j.end() && !object->is_string()) bad_field(at, "object", *object, "a string");
-    data.objects.push_back(object != j.end() ? object->get<std::string>() : std::string());
-    const auto kind = j.find("kind");
-    if (kind != j.end() && !kind->is_string()) bad_field(at, "kind", *kind, "a string");
-    data.kinds.push_back(kind != j.end() ? kind->get<std::string>() : std::string());
+    data.objects.push_back(optional_string_field(j, "object", at));
+    data.kinds.push_back(optional_string_field(j, "kind", at));
     data.candidates.push_back(cand.get<int>());
     data.labels.push_back(label.get<int>());
     data.analytic_quality.push_back(aq.get<double>());
@@ -158,8 +162,8 @@ void GraspDataset::append_row(const GraspDataset& other, std::size_t i) {
   candidates.push_back(other.candidates[i]);
   analytic_quality.push_back(other.analytic_quality[i]);
   outcomes.push_back(other.outcomes[i]);
-  objects.push_back(i < other.objects.size() ? other.objects[i] : std::string());
-  kinds.push_back(i < other.kinds.size() ? other.kinds[i] : std::string());
+  objects.push_back(other.objects[i]);
+  kinds.push_back(other.kinds[i]);
 }
 
 GraspDataset load_grasp_dataset(const std::string& dir) {
@@ -208,8 +212,7 @@ GraspDataset filter_by_engine(const GraspDataset& data, const std::string& engin
 
 GraspDataset filter_by_kind(const GraspDataset& data, const std::string& kind) {
   if (kind.empty()) return data;
-  return filter_rows(data,
-                     [&](std::size_t i) { return i < data.kinds.size() && data.kinds[i] == kind; });
+  return filter_rows(data, [&](std::size_t i) { return data.kinds[i] == kind; });
 }
 
 }  // namespace nbvgrasp::grasp

@@ -98,8 +98,7 @@ LabelAgreement compare_engine_labels(const GraspDataset& data, const std::string
     ++o.pairs;
     if (la == lb) ++o.same_label;
     ++o.b_outcomes[data.outcomes[ib]];
-    const std::string& object = ia < data.objects.size() ? data.objects[ia] : std::string();
-    out.by_object[object].add(la, lb);
+    out.by_object[data.objects[ia]].add(la, lb);
     scenes.insert(key.first);
   }
   out.unpaired_b = b.size() - out.overall.pairs();
