@@ -880,6 +880,74 @@ TEST(GraspFilter, KeepsOnlyGraspsOnTheTargetNextToAnOccluder) {
   EXPECT_EQ(filter.best(grasps, region)->quality, kept.front().quality);
 }
 
+// The target-contact check (grasp.target_contact_voxels): a patch of target-labelled voxels seen
+// from straight above, and grasps whose contacts lie in it, next to it or away from it.
+struct LabelledPatch {
+  perception::SemanticGrid semantics{config().grid()};
+  VoxelBox box;
+  int label = 0;
+};
+
+LabelledPatch labelled_patch() {
+  LabelledPatch out;
+  perception::Observation obs;
+  obs.T_world_camera =
+      look_at(Vector3d(0.5, 0.0, 1.03), Vector3d(0.5, 0.0, 0.0), Vector3d::UnitX());
+  obs.depth = DepthImage(obs.intrinsics.width, obs.intrinsics.height, 1.0f);  // the plane z = 3 cm
+  Mask mask(obs.depth.width, obs.depth.height, 0);
+  for (int v = 230; v < 250; ++v)
+    for (int u = 310; u < 330; ++u) mask.at(u, v) = 1;
+  out.semantics.integrate(obs, {{"lemon", 0.9, mask}}, 0.3);
+  out.box = out.semantics.bounding_box("lemon");
+  out.label = out.semantics.find_label("lemon");
+  return out;
+}
+
+// A top-down grasp closing along world x whose +x contact lies at the centre of voxel `v`.
+Grasp grasp_with_contact_at(const GridSpec& grid, const VoxelIndex& v) {
+  const double width = 0.05;
+  return Grasp{top_down_pose(grid.voxel_center(v) - Vector3d(0.5 * width, 0, 0), Vector3d(1, 0, 0)),
+               width, 0.9};
+}
+
+TEST(TargetContact, ContactInALabelledVoxelTouchesTheTarget) {
+  const LabelledPatch p = labelled_patch();
+  ASSERT_FALSE(p.box.empty());
+  ASSERT_EQ(p.box.lo.z(), p.box.hi.z());  // one layer: the plane
+  const VoxelIndex centre = (p.box.lo + p.box.hi) / 2;
+  ASSERT_EQ(p.semantics.label(centre), p.label);
+  EXPECT_TRUE(
+      touches_label(grasp_with_contact_at(p.semantics.grid(), centre), p.semantics, p.label, 0));
+}
+
+TEST(TargetContact, ContactNextToThePatchNeedsARadiusOfOneVoxel) {
+  const LabelledPatch p = labelled_patch();
+  // One voxel above the patch (the other contact, 5 cm along -x, is off the patch as well).
+  const VoxelIndex above = (p.box.lo + p.box.hi) / 2 + VoxelIndex(0, 0, 1);
+  const Grasp g = grasp_with_contact_at(p.semantics.grid(), above);
+  EXPECT_FALSE(touches_label(g, p.semantics, p.label, 0));
+  EXPECT_TRUE(touches_label(g, p.semantics, p.label, 1));
+}
+
+TEST(TargetContact, GraspAwayFromThePatchIsDropped) {
+  const LabelledPatch p = labelled_patch();
+  const VoxelIndex far = p.box.hi + VoxelIndex(12, 0, 3);
+  const Grasp off = grasp_with_contact_at(p.semantics.grid(), far);
+  const Grasp on = grasp_with_contact_at(p.semantics.grid(), p.box.lo);
+  EXPECT_FALSE(touches_label(off, p.semantics, p.label, 2));
+  const std::vector<Grasp> kept = keep_touching_label({off, on, off, on}, p.semantics, p.label, 0);
+  ASSERT_EQ(kept.size(), 2u);
+  for (const Grasp& g : kept) EXPECT_TRUE(g.pose.isApprox(on.pose));
+}
+
+TEST(TargetContact, UnlabelledClassOrNegativeRadiusTouchesNothing) {
+  const LabelledPatch p = labelled_patch();
+  const Grasp g = grasp_with_contact_at(p.semantics.grid(), p.box.lo);
+  EXPECT_FALSE(touches_label(g, p.semantics, 0, 3));  // label 0: unlabelled voxels
+  EXPECT_FALSE(touches_label(g, p.semantics, p.semantics.find_label("mug"), 3));
+  EXPECT_FALSE(touches_label(g, p.semantics, p.label, -1));
+}
+
 // ---------------------------------------------------------------------------------------------------
 // Stability window.
 

@@ -56,6 +56,7 @@ grasp:
   stability_radius_voxels: 2.0
   stability_consecutive: true
   stability_rule: position      # position | quality (active_grasp's rule)
+  target_contact_voxels: 1      # a valid grasp touches a target-labelled voxel (-1 = eq. 6 alone)
   friction_coefficient: 0.5
   vgn_model: ""                 # weights of the vgn detector (docs/GRASPING.md); empty = none
   quality_model: ""             # model of the learned detector; empty = data/models/grasp_quality_ode.json

@@ -69,6 +69,7 @@ void visit_fields(Config& c, Visitor&& v) {
   v.real("grasp", "stability_radius_voxels", c.grasp.stability_radius_voxels, 0.0, 100.0);
   v.boolean("grasp", "stability_consecutive", c.grasp.stability_consecutive);
   v.choice("grasp", "stability_rule", c.grasp.stability_rule, {"position", "quality"});
+  v.integer("grasp", "target_contact_voxels", c.grasp.target_contact_voxels, -1, 10);
   v.real("grasp", "friction_coefficient", c.grasp.friction_coefficient, 0.0, 10.0);
   v.path("grasp", "vgn_model", c.grasp.vgn_model);
   v.path("grasp", "quality_model", c.grasp.quality_model);

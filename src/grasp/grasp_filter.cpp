@@ -13,6 +13,29 @@ Aabb target_region(const GridSpec& grid, const VoxelBox& b_t) {
   return grid.box_bounds(b_t);
 }
 
+bool touches_label(const Grasp& grasp, const perception::SemanticGrid& semantics, int label,
+                   int radius_voxels) {
+  if (label <= 0 || radius_voxels < 0) return false;
+  const GridSpec& grid = semantics.grid();
+  for (const double side : {-0.5, 0.5}) {
+    const VoxelIndex c = grid.voxel_of(grasp.position() + side * grasp.width * grasp.closing());
+    for (int dz = -radius_voxels; dz <= radius_voxels; ++dz)
+      for (int dy = -radius_voxels; dy <= radius_voxels; ++dy)
+        for (int dx = -radius_voxels; dx <= radius_voxels; ++dx)
+          if (semantics.label(c + VoxelIndex(dx, dy, dz)) == label) return true;
+  }
+  return false;
+}
+
+std::vector<Grasp> keep_touching_label(const std::vector<Grasp>& grasps,
+                                       const perception::SemanticGrid& semantics, int label,
+                                       int radius_voxels) {
+  std::vector<Grasp> out;
+  for (const Grasp& g : grasps)
+    if (touches_label(g, semantics, label, radius_voxels)) out.push_back(g);
+  return out;
+}
+
 GraspFilter::GraspFilter(double quality_threshold) : tau_q_(quality_threshold) {
   if (!(quality_threshold >= 0.0 && quality_threshold <= 1.0))
     throw ConfigError("grasp.quality_threshold: " + std::to_string(quality_threshold) +

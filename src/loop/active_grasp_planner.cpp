@@ -100,6 +100,12 @@ TickResult ActiveGraspPlanner::tick(const Pose& T_world_camera,
   const std::vector<grasp::Grasp> grasps = grasp_detector_->detect(tsdf_);
   const VoxelBox box = given_box_ ? *given_box_ : out.b_t;
   std::vector<grasp::Grasp> valid = filter_.filter(grasps, grasp::target_region(grid_, box));
+  if (config_.grasp.target_contact_voxels >= 0) {
+    const std::size_t in_box = valid.size();
+    valid = grasp::keep_touching_label(valid, semantic_, semantic_.find_label(target_class_),
+                                       config_.grasp.target_contact_voxels);
+    out.off_target_grasps = static_cast<int>(in_box - valid.size());
+  }
   const std::size_t eq6_valid = valid.size();
   if (reachable) valid = reachable(valid);
   const bool ready = stability_.update(valid);

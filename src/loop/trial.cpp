@@ -259,6 +259,7 @@ class TrialRunner {
     record->grasp_candidates = tick.grasp_candidates;
     record->valid_grasps = tick.valid_grasps;
     record->unreachable_grasps = tick.unreachable_grasps;
+    record->off_target_grasps = tick.off_target_grasps;
     record->grasp_rejections = tick.grasp_rejections;
     // The reachability check's reasons, next to the detector's (the record says which check
     // dropped what).

@@ -72,6 +72,7 @@ nlohmann::ordered_json trial_result_json(const TrialResult& r) {
     jv["grasp_candidates"] = v.grasp_candidates;
     jv["valid_grasps"] = v.valid_grasps;
     jv["unreachable_grasps"] = v.unreachable_grasps;
+    jv["off_target_grasps"] = v.off_target_grasps;
     if (!v.grasp_rejections.empty()) {
       nlohmann::ordered_json rj;
       for (const auto& [why, n] : v.grasp_rejections) rj[why] = n;

@@ -10,12 +10,25 @@
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/voxel_grid.hpp"
 #include "nbvgrasp/grasp/grasp.hpp"
+#include "nbvgrasp/perception/semantic_grid.hpp"
 
 namespace nbvgrasp::grasp {
 
 /// World box of the semantic bounding box B_t (GridSpec::box_bounds); empty when B_t is empty, so
 /// that no grasp passes the filter before the target has been seen.
 Aabb target_region(const GridSpec& grid, const VoxelBox& b_t);
+
+/// Whether the grasp's fingers close on voxels labelled `label`: a voxel within `radius_voxels`
+/// (per axis) of one of its planned contacts (position +- width / 2 along the closing axis)
+/// carries the label. One contact is enough: the other often lies on the target's unseen side.
+/// False for label 0 (unlabelled) and for a negative radius.
+bool touches_label(const Grasp& grasp, const perception::SemanticGrid& semantics, int label,
+                   int radius_voxels);
+
+/// The grasps for which touches_label() holds (order kept).
+std::vector<Grasp> keep_touching_label(const std::vector<Grasp>& grasps,
+                                       const perception::SemanticGrid& semantics, int label,
+                                       int radius_voxels);
 
 /// Semantic grasp filter, paper eq. 6: g* = argmax q_i over the candidates with q_i > tau_q whose
 /// position t_i lies in the target box (B_t for the semantic policy, the given ground-truth box for

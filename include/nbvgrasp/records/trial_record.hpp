@@ -46,6 +46,7 @@ struct TickRecord {
   /// Detector diagnostics (GraspDetector::diagnostics), nonzero ones.
   std::vector<std::pair<std::string, std::size_t>> grasp_rejections;
   int unreachable_grasps = 0;  ///< eq. 6-valid grasps dropped because the arm cannot reach them
+  int off_target_grasps = 0;   ///< eq. 6-valid grasps dropped as touching no target voxel
   double best_quality = 0.0;   ///< best valid grasp quality (0 if none)
   int stability_support = 0;   ///< supporting ticks of the stability candidate
   std::vector<double> gains;   ///< combined gain per candidate when scored here (NaN: excluded)
