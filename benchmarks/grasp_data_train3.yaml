@@ -1,0 +1,10 @@
+# Training data of the learned grasp quality (docs/GRASPING.md, "Grasp data"). Seeds 2400-2599: pile
+# scenes only (the model is weakest on piles, data/models/README.md), same protocol; development
+# seeds, disjoint from the evaluation scenes 1000-1099 of the paper's tables.
+name: train3
+kinds: [pile]
+first_seed: 2400
+scenes: 200
+views: {min: 1, max: 6}
+elevation_deg: {min: 30, max: 90}
+grasps_per_scene: 24
