@@ -1,5 +1,6 @@
 // The closed loop's robot-independent parts: ViewMotion on the kinematic model,
-// ActiveGraspPlanner's tick rules (budget, single view, exclusion near earlier ticks, min gain).
+// ActiveGraspPlanner's tick rules (budget, single view, exclusion near earlier ticks, min gain, the
+// target-contact check).
 
 #include <gtest/gtest.h>
 
@@ -9,8 +10,10 @@
 #include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/loop/active_grasp_planner.hpp"
 #include "nbvgrasp/loop/view_motion.hpp"
+#include "nbvgrasp/perception/detector.hpp"
 #include "nbvgrasp/planning/view_sampler.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
+#include "perception_test_scenes.hpp"
 
 namespace nbvgrasp::loop {
 namespace {
@@ -100,6 +103,65 @@ TEST(ViewMotion, ANewTargetRestartsFromWhereTheCameraIs) {
   motion.set_target(start().candidates[1].T_world_camera, q);
   drive(motion, q, 0.01, 60.0);
   EXPECT_TRUE(motion.at(q, start().candidates[1].T_world_camera));
+}
+
+// ---- The target-contact check on a fused map ----
+
+// A target in two parts (two 4 cm boxes of the class, 12 cm apart) with a neighbour of another
+// class between them: B_t spans all three, so eq. 6 passes grasps on the neighbour. Fused from a
+// ring of oblique views and the top view; returns the valid grasps the tick hands to the
+// reachability check, and the tick.
+struct SplitTargetTick {
+  std::vector<grasp::Grasp> valid;
+  TickResult tick;
+};
+
+SplitTargetTick tick_on_split_target(int target_contact_voxels) {
+  Config c;
+  c.grasp.target_contact_voxels = target_contact_voxels;
+  ActiveGraspPlanner planner(c, "lemon", 0);
+  planner.set_candidates(start().candidates);
+  test::AnalyticScene scene;
+  scene.table = true;
+  const Eigen::Vector3d half(0.02, 0.02, 0.025);
+  scene.shapes = {test::box({0.44, 0.0, 0.025}, half, "lemon"),
+                  test::box({0.56, 0.0, 0.025}, half, "lemon"),
+                  test::box({0.50, 0.0, 0.025}, half, "cube")};
+  const Eigen::Vector3d centre(0.5, 0.0, 0.025);
+  std::vector<Pose> views = test::ring_views(centre, 0.45, 8, 50.0, false, false);
+  views.push_back(look_at(centre + Eigen::Vector3d(0, 0, 0.45), centre, Eigen::Vector3d::UnitX()));
+  for (const Pose& T : views) {
+    const perception::Observation obs = scene.render(c.camera.intrinsics, T);
+    Mask mask = perception::instance_mask(obs.instance, 2);
+    const Mask second = perception::instance_mask(obs.instance, 3);
+    for (std::size_t i = 0; i < mask.data.size(); ++i) mask.data[i] |= second.data[i];
+    planner.integrate(obs, {{"lemon", 0.9, mask}});
+  }
+  SplitTargetTick out;
+  out.tick = planner.tick(views.back(), [&out](const std::vector<grasp::Grasp>& g) {
+    out.valid = g;
+    return g;
+  });
+  return out;
+}
+
+bool on_neighbour(const grasp::Grasp& g) { return std::abs(g.position().x() - 0.50) < 0.02; }
+
+TEST(ActiveGraspPlanner, EquationSixAlonePassesGraspsOnANeighbourInsideBt) {
+  const SplitTargetTick t = tick_on_split_target(-1);
+  int neighbour = 0;
+  for (const grasp::Grasp& g : t.valid) neighbour += on_neighbour(g);
+  EXPECT_GT(neighbour, 0);  // otherwise the check below would have nothing to remove
+  EXPECT_EQ(t.tick.off_target_grasps, 0);
+}
+
+TEST(ActiveGraspPlanner, TargetContactDropsTheNeighboursGraspsAndKeepsTheTargets) {
+  const SplitTargetTick off = tick_on_split_target(-1);
+  const SplitTargetTick on = tick_on_split_target(1);
+  ASSERT_FALSE(on.valid.empty());
+  for (const grasp::Grasp& g : on.valid) EXPECT_FALSE(on_neighbour(g)) << g.position().transpose();
+  EXPECT_EQ(on.tick.off_target_grasps + static_cast<int>(on.valid.size()),
+            static_cast<int>(off.valid.size()));
 }
 
 // ---- ActiveGraspPlanner without perception: an empty map ----
