@@ -364,7 +364,7 @@ TEST(Config, OutOfRangeIsNamed) {
     EXPECT_NE(std::string(e.what()).find("[0"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parse_config("camera:\n  depth_noise: perlin\n"), ConfigError);
-  EXPECT_THROW(parse_config("camera:\n  near: 3.0\n"), ConfigError);  // far <= near
+  EXPECT_THROW(parse_config("camera:\n  near: 3.0\n"), ConfigError);                 // far <= near
   EXPECT_THROW(parse_config("grasp:\n  target_contact_voxels: -2\n"), ConfigError);  // -1 = off
 }
 
