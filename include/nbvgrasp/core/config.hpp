@@ -83,7 +83,7 @@ struct GraspConfig {
   /// Beyond eq. 6, a valid grasp must touch the target: a voxel within this many voxels (per
   /// axis) of one of its planned contacts carries the target's label in the semantic map
   /// (-1 = off: eq. 6 alone). B_t of a pile holds the neighbours' surfaces too, and grasps on them
-  /// pass eq. 6 (docs/GRASPING.md, "Filter").
+  /// pass eq. 6 (docs/GRASPING.md, "Target contact").
   int target_contact_voxels = 1;
   double friction_coefficient = 0.5;  ///< friction cone used by the analytic detector
   /// Weights of the `vgn` detector (scripts/convert_vgn_weights.py output); empty = none.

@@ -50,8 +50,7 @@ struct TickResult {
   int grasp_candidates = 0;                ///< detector output
   int valid_grasps = 0;                    ///< after eq. 6 and the reachability check
   int unreachable_grasps = 0;              ///< eq. 6-valid grasps the reachability check dropped
-  int off_target_grasps =
-      0;  ///< eq. 6-valid grasps touching no target voxel (target_contact_voxels)
+  int off_target_grasps = 0;               ///< eq. 6-valid grasps touching no target voxel
   std::vector<std::pair<std::string, std::size_t>> grasp_rejections;  ///< detector diagnostics
   double best_quality = 0.0;  ///< best valid grasp quality (0 if none)
   int stability_support = 0;  ///< supporting ticks of the stability candidate
