@@ -145,6 +145,13 @@ TEST(GraspFrame, GraspPoseHasApproachAsZAndClosingAsY) {
   EXPECT_TRUE(g.approach().isApprox(Vector3d(0, 0, -1)));
 }
 
+TEST(GraspFrame, ContactsLieHalfTheWidthEitherSideAlongTheClosingAxis) {
+  const Grasp g{grasp_pose(Vector3d(1, 2, 3), Vector3d(0, 0, -1), Vector3d(0, 1, 0)), 0.06, 0.9};
+  const auto c = g.contacts();
+  EXPECT_TRUE(c[0].isApprox(Vector3d(1, 1.97, 3)));
+  EXPECT_TRUE(c[1].isApprox(Vector3d(1, 2.03, 3)));
+}
+
 TEST(GraspFrame, SortByQualityIsStableAndDescending) {
   std::vector<Grasp> g(4);
   g[0].quality = 0.5;

@@ -148,11 +148,11 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
   auto intended_object = [&](const grasp::Grasp& g) {
     int best = -1;
     double best_d = 1e300;
-    const Eigen::Vector3d c = g.position(), y = g.closing();
+    const auto contacts = g.contacts();
     for (std::size_t k = 0; k < scene.objects.size(); ++k) {
       const Pose inv = scene.objects[k].T_world_object.inverse();
-      const double d = meshes[k]->distance(inv * (c - 0.5 * g.width * y)) +
-                       meshes[k]->distance(inv * (c + 0.5 * g.width * y));
+      const double d =
+          meshes[k]->distance(inv * contacts[0]) + meshes[k]->distance(inv * contacts[1]);
       if (d < best_d) {
         best_d = d;
         best = static_cast<int>(k);

@@ -17,8 +17,8 @@ bool touches_label(const Grasp& grasp, const perception::SemanticGrid& semantics
                    int radius_voxels) {
   if (label <= 0 || radius_voxels < 0) return false;
   const GridSpec& grid = semantics.grid();
-  for (const double side : {-0.5, 0.5}) {
-    const VoxelIndex c = grid.voxel_of(grasp.position() + side * grasp.width * grasp.closing());
+  for (const Eigen::Vector3d& contact : grasp.contacts()) {
+    const VoxelIndex c = grid.voxel_of(contact);
     for (int dz = -radius_voxels; dz <= radius_voxels; ++dz)
       for (int dy = -radius_voxels; dy <= radius_voxels; ++dy)
         for (int dx = -radius_voxels; dx <= radius_voxels; ++dx)

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include <Eigen/Core>
@@ -20,6 +21,11 @@ struct Grasp {
   Eigen::Vector3d position() const { return pose.translation(); }
   Eigen::Vector3d approach() const { return pose.linear().col(2); }
   Eigen::Vector3d closing() const { return pose.linear().col(1); }
+  /// The planned contacts, position -+ width / 2 along the closing axis (the -y finger's first).
+  std::array<Eigen::Vector3d, 2> contacts() const {
+    const Eigen::Vector3d half = 0.5 * width * closing();
+    return {position() - half, position() + half};
+  }
 };
 
 /// Sorts by quality, best first; equal qualities keep their relative order (deterministic output).
