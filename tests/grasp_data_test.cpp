@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -170,6 +171,104 @@ TEST_F(GraspDataGeneratorTest, TornLastLineIsRemovedAndItsSceneRelabelled) {
   EXPECT_EQ(s2.scenes_skipped, 1u);
   EXPECT_EQ(s2.scenes_done, 1u);
   EXPECT_EQ(slurp(s1.output), full);
+}
+
+TEST_F(GraspDataGeneratorTest, ModelSelectionLabelsGraspsTheModelScoresAboveItsThreshold) {
+  // The shipped model as the selector: every line says so and carries its score; the packed scene
+  // has candidates above 0.7, so the first ones labelled reach it.
+  const fs::path spec_path = fs::path(out_dir("spec")) / "chosen.yaml";
+  fs::create_directories(spec_path.parent_path());
+  std::ofstream(spec_path) << "name: c\nkinds: [packed]\nfirst_seed: 4100\nscenes: 1\n"
+                              "views: {min: 3, max: 3}\ngrasps_per_scene: 3\n"
+                              "selection: {model: "
+                           << test::data_dir() << "/models/grasp_quality_ode.json}\n";
+  const experiment::GraspDataSpec spec =
+      experiment::load_grasp_data_spec(spec_path.string(), test::data_dir());
+  experiment::GraspDataOptions o;
+  o.out_dir = out_dir("chosen");
+  const auto summary = experiment::generate_grasp_data(spec, *catalog_, *model_, o);
+  EXPECT_EQ(summary.labels, 3u);
+  std::ifstream in(summary.output);
+  std::string line;
+  int above = 0;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j.at("selection"), "model");
+    const double q = j.at("selection_quality").get<double>();
+    EXPECT_TRUE(q >= 0.0 && q <= 1.0) << q;
+    above += q >= 0.7 ? 1 : 0;
+  }
+  EXPECT_EQ(above, 3);
+}
+
+TEST(ChooseGraspsPerObject, EachObjectsBestComesFirst) {
+  // Object 0: candidates 0 (0.9) and 1 (0.95); object 1: 2 (0.8) and 4 (0.75); 3 is below 0.7.
+  const std::vector<double> q = {0.9, 0.95, 0.8, 0.5, 0.75};
+  const std::vector<int> object_of = {0, 0, 1, -1, 1};
+  Rng rng(7);
+  std::vector<std::size_t> two =
+      experiment::choose_grasps_per_object(q, object_of, 0.7, 2, 2, &rng);
+  EXPECT_EQ(two, (std::vector<std::size_t>{1, 2}));
+}
+
+TEST(ChooseGraspsPerObject, CandidatesBelowTheThresholdComeLast) {
+  const std::vector<double> q = {0.9, 0.95, 0.8, 0.5, 0.75};
+  const std::vector<int> object_of = {0, 0, 1, -1, 1};
+  Rng rng(7);
+  const auto all = experiment::choose_grasps_per_object(q, object_of, 0.7, 2, 10, &rng);
+  ASSERT_EQ(all.size(), 5u);
+  EXPECT_EQ(all.back(), 3u);
+  std::vector<std::size_t> sorted = all;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(sorted, (std::vector<std::size_t>{0, 1, 2, 3, 4}));
+}
+
+TEST(ChooseGraspsPerObject, SameSeedSameChoice) {
+  std::vector<double> q;
+  std::vector<int> object_of;
+  for (int i = 0; i < 200; ++i) {
+    q.push_back(0.5 + 0.0025 * ((i * 37) % 200));
+    object_of.push_back(i % 5);
+  }
+  Rng a(11), b(11), c(12);
+  const auto ca = experiment::choose_grasps_per_object(q, object_of, 0.7, 5, 24, &a);
+  EXPECT_EQ(ca, experiment::choose_grasps_per_object(q, object_of, 0.7, 5, 24, &b));
+  EXPECT_NE(ca, experiment::choose_grasps_per_object(q, object_of, 0.7, 5, 24, &c));
+  for (std::size_t i : ca) EXPECT_GE(q[i], 0.7);  // 24 of the 120 above the threshold
+}
+
+TEST(ChooseGraspsPerObject, ObjectOutOfRangeIsAnError) {
+  Rng rng(1);
+  EXPECT_THROW(experiment::choose_grasps_per_object({0.9}, {3}, 0.7, 2, 1, &rng), InputError);
+  EXPECT_THROW(experiment::choose_grasps_per_object({0.9, 0.8}, {0}, 0.7, 2, 1, &rng), InputError);
+}
+
+TEST(GraspDataSpec, SelectionNeedsAModelAndAProbability) {
+  for (const char* bad :
+       {"selection: {min_quality: 0.7}\n", "selection: {model: m.json, min_quality: 1.5}\n",
+        "selection: {model: m.json, quality: 0.7}\n"}) {
+    EXPECT_THROW(experiment::parse_grasp_data_spec(bad, "s.yaml", test::data_dir()), ConfigError)
+        << bad;
+  }
+  const auto s = experiment::parse_grasp_data_spec("selection: {model: ../m/q.json}\n",
+                                                   "/a/b/s.yaml", test::data_dir());
+  EXPECT_EQ(s.selection_model, "/a/m/q.json");  // relative to the spec's folder
+  EXPECT_DOUBLE_EQ(s.selection_min_quality, 0.7);
+}
+
+TEST_F(GraspDataGeneratorTest, MissingSelectionModelNamesTheFile) {
+  const auto spec = experiment::parse_grasp_data_spec(
+      "kinds: [packed]\nfirst_seed: 4100\nscenes: 1\ngrasps_per_scene: 1\n"
+      "selection: {model: no_such_model.json}\n",
+      "/tmp/s.yaml", test::data_dir());
+  experiment::GraspDataOptions o;
+  o.out_dir = out_dir("nomodel");
+  try {
+    experiment::generate_grasp_data(spec, *catalog_, *model_, o);
+    FAIL() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_model.json"), std::string::npos) << e.what();
+  }
 }
 
 TEST(GraspDataSpec, EvaluationSeedsAreRefused) {

@@ -18,6 +18,7 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/eval/ground_truth.hpp"
+#include "nbvgrasp/grasp/grasp_quality_model.hpp"
 #include "nbvgrasp/grasp/learned_detector.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 #include "nbvgrasp/physics/grasp_executor.hpp"
@@ -67,6 +68,30 @@ struct SceneLabels {
   std::size_t positives = 0;
 };
 
+// One load per process (each worker labels many scenes). Never destroyed: XGBoost's own static
+// state may be gone before this map's destructor would free the booster at exit.
+std::shared_ptr<const grasp::GraspQualityModel> cached_model(const std::string& path) {
+  static auto* models = new std::map<std::string, std::shared_ptr<const grasp::GraspQualityModel>>;
+  auto it = models->find(path);
+  if (it == models->end())
+    it = models
+             ->emplace(path, std::make_shared<const grasp::GraspQualityModel>(
+                                 grasp::GraspQualityModel::load(path)))
+             .first;
+  return it->second;
+}
+
+std::vector<double> score_candidates(const grasp::GraspQualityModel& model,
+                                     const std::vector<grasp::GraspCandidate>& candidates) {
+  std::vector<float> rows;
+  rows.reserve(candidates.size() * grasp::kGraspFeatureCount);
+  for (const grasp::GraspCandidate& c : candidates)
+    rows.insert(rows.end(), c.features.begin(), c.features.end());
+  std::vector<double> q = model.predict_batch(rows.data(), candidates.size());
+  for (double& v : q) v = std::clamp(v, 0.0, 1.0);  // as the detector scores them
+  return q;
+}
+
 // *wall_s: time spent executing grasps (added to).
 SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalog& catalog,
                         const robot::PandaModel& robot, const GraspDataOptions& options,
@@ -115,31 +140,10 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
   }
   grasp::LearnedDetectorOptions lo;
   lo.sampler.friction_coefficient = config.grasp.friction_coefficient;
-  grasp::LearnedDetector detector(lo);
+  const std::shared_ptr<const grasp::GraspQualityModel> selector =
+      spec.selection_model.empty() ? nullptr : cached_model(spec.selection_model);
+  grasp::LearnedDetector detector(lo, selector);  // throws when its features are not this build's
   const std::vector<grasp::GraspCandidate> candidates = detector.candidates(tsdf);
-
-  // Half of the grasps among the analytic detector's accepted lines (rare, and the ones a trial
-  // executes today), half among the others; each half a seeded uniform draw.
-  Rng pick = make_rng(seed, "grasp-data-grasps");
-  std::vector<std::size_t> accepted, others;
-  for (std::size_t i = 0; i < candidates.size(); ++i)
-    (candidates[i].analytic_quality > 0.0 ? accepted : others).push_back(i);
-  auto draw = [&pick](std::vector<std::size_t>* pool, std::size_t n) {
-    std::vector<std::size_t> out;
-    for (std::size_t k = 0; k < n && !pool->empty(); ++k) {
-      const std::size_t j = uniform_index(pick, pool->size());
-      out.push_back((*pool)[j]);
-      (*pool)[j] = pool->back();
-      pool->pop_back();
-    }
-    return out;
-  };
-  const std::size_t want = static_cast<std::size_t>(spec.grasps_per_scene);
-  std::vector<std::size_t> chosen = draw(&accepted, want / 2);
-  for (std::size_t i : draw(&others, want - chosen.size())) chosen.push_back(i);
-  if (chosen.size() < want)
-    for (std::size_t i : draw(&accepted, want - chosen.size())) chosen.push_back(i);
-  std::sort(chosen.begin(), chosen.end());
 
   // The object each grasp is meant for: the one nearest to both planned contacts.
   std::vector<std::unique_ptr<eval::MeshQuery>> meshes;
@@ -160,6 +164,41 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
     }
     return std::make_pair(best, best_d);
   };
+
+  // Half of the grasps among the analytic detector's accepted lines (rare, and the ones a trial
+  // executes today), half among the others; each half a seeded uniform draw.
+  Rng pick = make_rng(seed, "grasp-data-grasps");
+  std::vector<std::size_t> accepted, others;
+  for (std::size_t i = 0; i < candidates.size(); ++i)
+    (candidates[i].analytic_quality > 0.0 ? accepted : others).push_back(i);
+  auto draw = [&pick](std::vector<std::size_t>* pool, std::size_t n) {
+    std::vector<std::size_t> out;
+    for (std::size_t k = 0; k < n && !pool->empty(); ++k) {
+      const std::size_t j = uniform_index(pick, pool->size());
+      out.push_back((*pool)[j]);
+      (*pool)[j] = pool->back();
+      pool->pop_back();
+    }
+    return out;
+  };
+  const std::size_t want = static_cast<std::size_t>(spec.grasps_per_scene);
+  std::vector<std::size_t> chosen;
+  std::vector<double> selection_q;
+  if (!selector) {
+    chosen = draw(&accepted, want / 2);
+    for (std::size_t i : draw(&others, want - chosen.size())) chosen.push_back(i);
+    if (chosen.size() < want)
+      for (std::size_t i : draw(&accepted, want - chosen.size())) chosen.push_back(i);
+  } else {
+    selection_q = score_candidates(*selector, candidates);
+    std::vector<int> object_of(candidates.size(), -1);
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+      if (selection_q[i] >= spec.selection_min_quality)
+        object_of[i] = intended_object(candidates[i].grasp).first;
+    chosen = choose_grasps_per_object(selection_q, object_of, spec.selection_min_quality,
+                                      scene.objects.size(), want, &pick);
+  }
+  std::sort(chosen.begin(), chosen.end());
 
   json views_json = json::array();
   for (const Pose& T : views) views_json.push_back(pose_array(T));
@@ -193,6 +232,10 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
                  {"analytic_rejection", grasp::to_string(c.analytic_rejection)},
                  // Resume needs to know where a scene's block ends (a torn block is redone).
                  {"last_of_scene", n + 1 == chosen.size()}};
+    if (selector) {  // uniform lines keep the bytes of the datasets before this field
+      line["selection"] = "model";
+      line["selection_quality"] = selection_q[ci];
+    }
     if (!text.empty()) text += '\n';
     text += line.dump(-1, ' ', false, json::error_handler_t::replace);
     ++out.labels;
@@ -202,6 +245,54 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
 }
 
 }  // namespace
+
+std::vector<std::size_t> choose_grasps_per_object(const std::vector<double>& q,
+                                                  const std::vector<int>& object_of,
+                                                  double min_quality, std::size_t object_count,
+                                                  std::size_t want, Rng* rng) {
+  if (object_of.size() != q.size())
+    throw InputError("choose_grasps_per_object: " + std::to_string(q.size()) + " scores but " +
+                     std::to_string(object_of.size()) + " objects");
+  std::vector<std::vector<std::size_t>> pools(object_count);
+  std::vector<std::size_t> rest;
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    if (!(q[i] >= min_quality)) {
+      rest.push_back(i);
+      continue;
+    }
+    if (object_of[i] < 0 || static_cast<std::size_t>(object_of[i]) >= object_count)
+      throw InputError("choose_grasps_per_object: candidate " + std::to_string(i) + " has object " +
+                       std::to_string(object_of[i]) + ", expected 0.." +
+                       std::to_string(object_count) + " (exclusive)");
+    pools[static_cast<std::size_t>(object_of[i])].push_back(i);
+  }
+  auto take = [](std::vector<std::size_t>* pool, std::size_t j) {
+    const std::size_t i = (*pool)[j];
+    (*pool)[j] = pool->back();
+    pool->pop_back();
+    return i;
+  };
+  std::vector<std::size_t> chosen;
+  for (bool first = true; chosen.size() < want; first = false) {
+    bool any = false;
+    for (std::vector<std::size_t>& pool : pools) {
+      if (pool.empty() || chosen.size() == want) continue;
+      any = true;
+      std::size_t j = 0;
+      if (first) {  // the argmax, the lowest index among ties (a pool is in index order)
+        for (std::size_t k = 1; k < pool.size(); ++k)
+          if (q[pool[k]] > q[pool[j]]) j = k;
+      } else {
+        j = uniform_index(*rng, pool.size());
+      }
+      chosen.push_back(take(&pool, j));
+    }
+    if (!any) break;
+  }
+  while (chosen.size() < want && !rest.empty())
+    chosen.push_back(take(&rest, uniform_index(*rng, rest.size())));
+  return chosen;
+}
 
 sim::GraspOutcome execute_grasp_from_pregrasp(const sim::Scene& scene, const ObjectCatalog& catalog,
                                               const robot::PandaModel& robot, const Config& config,
@@ -239,15 +330,15 @@ GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::str
   }
   if (!root.IsMap()) throw ConfigError(source + ": expected a mapping of grasp-data fields");
   static const std::set<std::string> known = {
-      "name",       "kinds",         "first_seed",       "scenes",
-      "views",      "elevation_deg", "grasps_per_scene", "overrides",
-      "description"};
+      "name",        "kinds",         "first_seed",       "scenes",
+      "views",       "elevation_deg", "grasps_per_scene", "overrides",
+      "description", "selection"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     if (!known.count(key))
       throw ConfigError(source + ": unknown field '" + key +
                         "' (expected name, kinds, first_seed, scenes, views, elevation_deg, "
-                        "grasps_per_scene, overrides)");
+                        "grasps_per_scene, selection, overrides)");
   }
   GraspDataSpec s;
   s.source = source;
@@ -283,6 +374,24 @@ GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::str
   if (root["grasps_per_scene"])
     s.grasps_per_scene = read<int>(root["grasps_per_scene"], "grasps_per_scene", source);
   if (s.grasps_per_scene < 1) throw ConfigError(source + ": grasps_per_scene must be >= 1");
+  if (const YAML::Node& sel = root["selection"]) {
+    if (!sel.IsMap() || !sel["model"])
+      throw ConfigError(source + ": selection needs {model: <quality model file>, min_quality: q}");
+    for (const auto& kv : sel) {
+      const std::string key = kv.first.as<std::string>();
+      if (key != "model" && key != "min_quality")
+        throw ConfigError(source + ": selection: unknown field '" + key +
+                          "' (expected model, min_quality)");
+    }
+    fs::path model = read<std::string>(sel["model"], "selection.model", source);
+    if (model.is_relative()) model = fs::path(source).parent_path() / model;
+    s.selection_model = model.lexically_normal().string();
+    if (sel["min_quality"])
+      s.selection_min_quality = read<double>(sel["min_quality"], "selection.min_quality", source);
+    if (!(s.selection_min_quality >= 0.0 && s.selection_min_quality <= 1.0))
+      throw ConfigError(source + ": selection.min_quality must lie in [0, 1] (value " +
+                        std::to_string(s.selection_min_quality) + ")");
+  }
   s.base = load_config(data_dir + "/configs/paper.yaml");
   if (const YAML::Node& o = root["overrides"]) {
     if (!o.IsMap()) throw ConfigError(source + ": overrides must map section.key to a value");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "nbvgrasp/core/config.hpp"
+#include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/experiment/experiment.hpp"
 #include "nbvgrasp/grasp/grasp.hpp"
 #include "nbvgrasp/physics/grasp_executor.hpp"
@@ -35,13 +36,22 @@ struct GraspDataSpec {
   double max_elevation_deg = 90.0;
   int grasps_per_scene = 40;  ///< candidates executed per scene (half among the analytic detector's
                               ///< accepted ones when it has any)
-  Config base;                ///< data/configs/paper.yaml with the spec's overrides
+  /// Empty: the draw above (VGN's protocol). Otherwise a quality model file whose choices are
+  /// labelled, as a trial makes them: per object (the one nearest to both contacts), its
+  /// best-scored candidate, then seeded draws among its candidates scored >= selection_min_quality,
+  /// the objects taken in turn; uniform draws fill up when too few reach it. Trials execute the
+  /// argmax of q over one object's grasps, where a model trained on uniform draws is
+  /// over-confident (docs/GRASPING.md, "Grasps the model chooses").
+  std::string selection_model;
+  double selection_min_quality = 0.7;
+  Config base;  ///< data/configs/paper.yaml with the spec's overrides
   std::vector<std::pair<std::string, std::string>> overrides;
 };
 
 /// Loads a grasp-data spec (YAML: name, kinds, first_seed, scenes, views {min, max}, elevation
-/// {min, max}, grasps_per_scene, overrides {key: value}). ConfigError / InputError naming the file
-/// and the field.
+/// {min, max}, grasps_per_scene, selection {model, min_quality}, overrides {key: value}; the
+/// selection model's path is relative to the spec's folder). ConfigError / InputError naming the
+/// file and the field.
 GraspDataSpec load_grasp_data_spec(const std::string& path, const std::string& data_dir);
 GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::string& source,
                                     const std::string& data_dir);
@@ -64,6 +74,17 @@ struct GraspDataSummary {
   double wall_s = 0.0;
   double label_cpu_s = 0.0;  ///< summed wall time of the executions in the workers
 };
+
+/// The grasps GraspDataSpec::selection_model labels, as indices into q: q[i] is candidate i's
+/// score, object_of[i] the object it is meant for (read only where q[i] >= min_quality). Round 1
+/// takes each object's best-scored candidate (objects in index order, ties to the lower index);
+/// later rounds a draw from `rng` among each object's remaining ones scored >= min_quality; draws
+/// among those scored lower fill up to `want`. Fewer when there are fewer candidates. InputError
+/// when the sizes differ or an object index is out of range.
+std::vector<std::size_t> choose_grasps_per_object(const std::vector<double>& q,
+                                                  const std::vector<int>& object_of,
+                                                  double min_quality, std::size_t object_count,
+                                                  std::size_t want, Rng* rng);
 
 /// One label: `grasp` executed on a fresh engine built from `scene`, starting at the pregrasp
 /// (GraspExecutorOptions::start_at_pregrasp: contact there is a collision), closing with

@@ -1,0 +1,13 @@
+# Held-out data of the learned grasp quality (docs/GRASPING.md, "Grasps the model chooses"): the
+# grasps a trial would execute. Per object of the scene, the best candidate of the model trained on
+# the uniform draws of train, train2 and train3 (data/models/grasp_quality_ode_uniform.json), then
+# seeded draws among its candidates scored >= tau_q = 0.7; same views, scenes and labels as the
+# uniform specs. Held-out seeds 5200-5299, disjoint from training and from the evaluation scenes 1000-1099.
+name: heldout_chosen
+kinds: [packed, pile]
+first_seed: 5200
+scenes: 100
+views: {min: 1, max: 6}
+elevation_deg: {min: 30, max: 90}
+grasps_per_scene: 24
+selection: {model: ../data/models/grasp_quality_ode_uniform.json, min_quality: 0.7}
