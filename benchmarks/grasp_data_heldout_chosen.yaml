@@ -1,8 +1,9 @@
-# Held-out data of the learned grasp quality (docs/GRASPING.md, "Grasps the model chooses"): the
-# grasps a trial would execute. Per object of the scene, the best candidate of the model trained on
-# the uniform draws of train, train2 and train3 (data/models/grasp_quality_ode_uniform.json), then
-# seeded draws among its candidates scored >= tau_q = 0.7; same views, scenes and labels as the
-# uniform specs. Held-out seeds 5200-5299, disjoint from training and from the evaluation scenes 1000-1099.
+# Held-out grasps a quality model chooses (docs/GRASPING.md, "Grasps the model chooses"): per
+# object of the scene, the best candidate of data/models/grasp_quality_ode_uniform.json, then seeded
+# draws among its candidates scored >= tau_q = 0.7 - the grasps a trial executes, where a model is
+# judged at its choices. Both models are evaluated on these same labels. Views, scenes and labels as
+# in grasp_data_heldout.yaml. Seeds 5200-5299, disjoint from the training seeds and from the
+# evaluation scenes 1000-1099.
 name: heldout_chosen
 kinds: [packed, pile]
 first_seed: 5200

@@ -1,8 +1,9 @@
-# Training data of the learned grasp quality (docs/GRASPING.md, "Grasps the model chooses"): the
-# grasps a trial would execute. Per object of the scene, the best candidate of the model trained on
-# the uniform draws of train, train2 and train3 (data/models/grasp_quality_ode_uniform.json), then
-# seeded draws among its candidates scored >= tau_q = 0.7; same views, scenes and labels as the
-# uniform specs. Seeds 2600-2799: development seeds, disjoint from the evaluation scenes 1000-1099.
+# Grasps the quality model chooses (docs/GRASPING.md, "Grasps the model chooses"), as training
+# data: per object of the scene, the best candidate of data/models/grasp_quality_ode_uniform.json
+# (sha256 4784c397..., trained on the uniform draws of train, train2 and train3; the shipped model
+# until 2026-12-24), then seeded draws among its candidates scored >= tau_q = 0.7; views, scenes
+# and labels as in the uniform specs. Seeds 2600-2799: development seeds, disjoint from the
+# evaluation scenes 1000-1099. The shipped model is trained on train-train4 (data/models/README.md).
 name: train4
 kinds: [packed, pile]
 first_seed: 2600
