@@ -660,7 +660,7 @@ TEST(ExperimentCli, KilledRunResumesWithoutLossOrDuplicates) {
   // add at least one record, so the kills make progress.
   Rng rng = make_rng(static_cast<std::uint64_t>(::getpid()), "kill");
   int kills = 0;
-  for (int round = 0; round < 3; ++round) {
+  for (int round = 0; round < 6 && kills < 3; ++round) {
     const std::size_t before = complete_lines(file);
     if (before + 1 >= 6) break;  // too close to the end to kill within a trial
     const fs::path log = dir / ("log" + std::to_string(round) + ".txt");
@@ -677,6 +677,13 @@ TEST(ExperimentCli, KilledRunResumesWithoutLossOrDuplicates) {
     ::kill(pid, SIGKILL);
     int status = 0;
     ::waitpid(pid, &status, 0);
+    if (complete_lines(file) >= 6) {
+      // On a loaded machine the last records can land between the wait and the kill: nothing is
+      // left to resume, so start over from an empty output.
+      fs::remove_all(out);
+      kills = 0;
+      continue;
+    }
     if (!WIFSIGNALED(status)) break;  // finished before the kill
     ++kills;
   }
