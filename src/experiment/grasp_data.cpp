@@ -68,30 +68,6 @@ struct SceneLabels {
   std::size_t positives = 0;
 };
 
-// One load per process (each worker labels many scenes). Never destroyed: XGBoost's own static
-// state may be gone before this map's destructor would free the booster at exit.
-std::shared_ptr<const grasp::GraspQualityModel> cached_model(const std::string& path) {
-  static auto* models = new std::map<std::string, std::shared_ptr<const grasp::GraspQualityModel>>;
-  auto it = models->find(path);
-  if (it == models->end())
-    it = models
-             ->emplace(path, std::make_shared<const grasp::GraspQualityModel>(
-                                 grasp::GraspQualityModel::load(path)))
-             .first;
-  return it->second;
-}
-
-std::vector<double> score_candidates(const grasp::GraspQualityModel& model,
-                                     const std::vector<grasp::GraspCandidate>& candidates) {
-  std::vector<float> rows;
-  rows.reserve(candidates.size() * grasp::kGraspFeatureCount);
-  for (const grasp::GraspCandidate& c : candidates)
-    rows.insert(rows.end(), c.features.begin(), c.features.end());
-  std::vector<double> q = model.predict_batch(rows.data(), candidates.size());
-  for (double& v : q) v = std::clamp(v, 0.0, 1.0);  // as the detector scores them
-  return q;
-}
-
 // *wall_s: time spent executing grasps (added to).
 SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalog& catalog,
                         const robot::PandaModel& robot, const GraspDataOptions& options,
@@ -141,7 +117,8 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
   grasp::LearnedDetectorOptions lo;
   lo.sampler.friction_coefficient = config.grasp.friction_coefficient;
   const std::shared_ptr<const grasp::GraspQualityModel> selector =
-      spec.selection_model.empty() ? nullptr : cached_model(spec.selection_model);
+      spec.selection_model.empty() ? nullptr
+                                   : grasp::load_shared_grasp_quality_model(spec.selection_model);
   grasp::LearnedDetector detector(lo, selector);  // throws when its features are not this build's
   const std::vector<grasp::GraspCandidate> candidates = detector.candidates(tsdf);
 
@@ -165,32 +142,32 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
     return std::make_pair(best, best_d);
   };
 
-  // Half of the grasps among the analytic detector's accepted lines (rare, and the ones a trial
-  // executes today), half among the others; each half a seeded uniform draw.
   Rng pick = make_rng(seed, "grasp-data-grasps");
-  std::vector<std::size_t> accepted, others;
-  for (std::size_t i = 0; i < candidates.size(); ++i)
-    (candidates[i].analytic_quality > 0.0 ? accepted : others).push_back(i);
-  auto draw = [&pick](std::vector<std::size_t>* pool, std::size_t n) {
-    std::vector<std::size_t> out;
-    for (std::size_t k = 0; k < n && !pool->empty(); ++k) {
-      const std::size_t j = uniform_index(pick, pool->size());
-      out.push_back((*pool)[j]);
-      (*pool)[j] = pool->back();
-      pool->pop_back();
-    }
-    return out;
-  };
   const std::size_t want = static_cast<std::size_t>(spec.grasps_per_scene);
   std::vector<std::size_t> chosen;
   std::vector<double> selection_q;
   if (!selector) {
+    // Half of the grasps among the analytic detector's accepted lines (rare, and the ones a trial
+    // executes today), half among the others; each half a seeded uniform draw.
+    std::vector<std::size_t> accepted, others;
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+      (candidates[i].analytic_quality > 0.0 ? accepted : others).push_back(i);
+    auto draw = [&pick](std::vector<std::size_t>* pool, std::size_t n) {
+      std::vector<std::size_t> out;
+      for (std::size_t k = 0; k < n && !pool->empty(); ++k) {
+        const std::size_t j = uniform_index(pick, pool->size());
+        out.push_back((*pool)[j]);
+        (*pool)[j] = pool->back();
+        pool->pop_back();
+      }
+      return out;
+    };
     chosen = draw(&accepted, want / 2);
     for (std::size_t i : draw(&others, want - chosen.size())) chosen.push_back(i);
     if (chosen.size() < want)
       for (std::size_t i : draw(&accepted, want - chosen.size())) chosen.push_back(i);
   } else {
-    selection_q = score_candidates(*selector, candidates);
+    selection_q = grasp::predict_candidate_quality(*selector, candidates);
     std::vector<int> object_of(candidates.size(), -1);
     for (std::size_t i = 0; i < candidates.size(); ++i)
       if (selection_q[i] >= spec.selection_min_quality)

@@ -1,8 +1,6 @@
 #include "nbvgrasp/grasp/grasp_detector.hpp"
 
-#include <map>
 #include <memory>
-#include <mutex>
 
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
@@ -18,20 +16,6 @@ namespace {
 Registry<GraspDetectorFactory>& registry() {
   static Registry<GraspDetectorFactory> r;  // constructed on first use, registers nothing itself
   return r;
-}
-
-// Models shared by path: an experiment builds one detector per trial, the model file is read once.
-std::shared_ptr<const GraspQualityModel> cached_model(const std::string& path) {
-  // Never destroyed: XGBoost's own statics may be gone when this map's destructor would run at
-  // exit, and freeing a booster then aborts.
-  static std::mutex mutex;
-  static auto* models = new std::map<std::string, std::shared_ptr<const GraspQualityModel>>();
-  std::lock_guard<std::mutex> lock(mutex);
-  auto it = models->find(path);
-  if (it != models->end()) return it->second;
-  auto model = std::make_shared<const GraspQualityModel>(GraspQualityModel::load(path));
-  (*models)[path] = model;
-  return model;
 }
 
 }  // namespace
@@ -54,7 +38,7 @@ void register_builtin_grasp_detectors() {
         const std::string path = config.quality_model.empty()
                                      ? default_data_dir() + "/models/grasp_quality_ode.json"
                                      : config.quality_model;
-        return std::make_unique<LearnedDetector>(options, cached_model(path));
+        return std::make_unique<LearnedDetector>(options, load_shared_grasp_quality_model(path));
       });
   // Only a build with LibTorch can run VGN; elsewhere asking for it explains why it is missing.
   if (vgn_available())

@@ -9,7 +9,9 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -293,6 +295,19 @@ GraspQualityModel::GraspQualityModel(void* booster, std::shared_ptr<const Forest
       forest_(std::move(forest)),
       feature_names_(std::move(feature_names)),
       path_(std::move(path)) {}
+
+std::shared_ptr<const GraspQualityModel> load_shared_grasp_quality_model(const std::string& path) {
+  // Never destroyed: XGBoost's own statics may be gone when this map's destructor would run at
+  // exit, and freeing a booster then aborts.
+  static std::mutex mutex;
+  static auto* models = new std::map<std::string, std::shared_ptr<const GraspQualityModel>>();
+  std::lock_guard<std::mutex> lock(mutex);
+  auto it = models->find(path);
+  if (it != models->end()) return it->second;
+  auto model = std::make_shared<const GraspQualityModel>(GraspQualityModel::load(path));
+  (*models)[path] = model;
+  return model;
+}
 
 GraspQualityModel GraspQualityModel::load(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -9,6 +9,17 @@
 
 namespace nbvgrasp::grasp {
 
+std::vector<double> predict_candidate_quality(const GraspQualityModel& model,
+                                              const std::vector<GraspCandidate>& candidates) {
+  std::vector<float> rows;
+  rows.reserve(candidates.size() * kGraspFeatureCount);
+  for (const GraspCandidate& c : candidates)
+    rows.insert(rows.end(), c.features.begin(), c.features.end());
+  std::vector<double> q = model.predict_batch(rows.data(), candidates.size());
+  for (double& v : q) v = std::clamp(v, 0.0, 1.0);
+  return q;
+}
+
 std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
   if (!model_)
     throw InputError(
@@ -17,16 +28,12 @@ std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
   // One field and lattice set for the candidates and the descent check.
   const detail::FeatureEvaluator ev(options_, tsdf);
   std::vector<GraspCandidate> cands = candidates_on(ev, tsdf, false);
-  std::vector<float> rows;
-  rows.reserve(cands.size() * kGraspFeatureCount);
-  for (const GraspCandidate& c : cands)
-    rows.insert(rows.end(), c.features.begin(), c.features.end());
-  const std::vector<double> q = model_->predict_batch(rows.data(), cands.size());
+  const std::vector<double> q = predict_candidate_quality(*model_, cands);
   std::vector<Grasp> scored;
   scored.reserve(cands.size());
   for (std::size_t i = 0; i < cands.size(); ++i) {
     scored.push_back(cands[i].grasp);
-    scored.back().quality = std::clamp(q[i], 0.0, 1.0);
+    scored.back().quality = q[i];
   }
   sort_by_quality(&scored);
   std::size_t descent = 0;

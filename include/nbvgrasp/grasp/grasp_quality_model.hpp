@@ -87,6 +87,12 @@ class GraspQualityModel {
                                                      const std::string& out_path);
 };
 
+/// The model of `path`, read once per process and shared by every caller (an experiment builds one
+/// detector per trial; a grasp-data worker scores many scenes). Safe from several threads. The
+/// models are never freed: XGBoost's statics may be gone when they would be at exit. Throws as
+/// GraspQualityModel::load.
+std::shared_ptr<const GraspQualityModel> load_shared_grasp_quality_model(const std::string& path);
+
 /// Trains the classifier on `data` (the rows of options.engine when set), writes the model file
 /// to out_path (XGBoost JSON plus the nbvgrasp attributes) and returns it. Throws InputError when
 /// the options are out of range, no row is left, the rows hold only one label, or out_path cannot

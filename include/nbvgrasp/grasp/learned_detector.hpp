@@ -79,6 +79,11 @@ class LearnedDetector : public GraspDetector {
   std::vector<std::pair<std::string, std::size_t>> diagnostics_;
 };
 
+/// q of each candidate as the learned detector scores it: one batch prediction of `model` over the
+/// candidates' features, clamped to [0, 1].
+std::vector<double> predict_candidate_quality(const GraspQualityModel& model,
+                                              const std::vector<GraspCandidate>& candidates);
+
 /// Features of one grasp pose on a map, as the learned detector computes them (T_world_grasp's
 /// origin on the closing line inside material). `rejection` says why it would be dropped.
 GraspCandidate evaluate_learned_candidate(const perception::TsdfVolume& tsdf,
