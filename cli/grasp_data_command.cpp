@@ -1,12 +1,15 @@
 // `nbvgrasp grasp-data generate`: physics-labelled grasps on our own scenes and maps (VGN's
 // self-supervised protocol), the training data of the learned grasp quality; `nbvgrasp grasp-data
-// agreement`: two engines' labels of the same grasps compared. docs/GRASPING.md.
+// agreement`: two engines' labels of the same grasps compared; `nbvgrasp grasp-data featurize`: a
+// dataset's features recomputed by this build. docs/GRASPING.md.
 
 #include <filesystem>
 #include <iostream>
 #include <memory>
 #include <optional>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "nbvgrasp/backends/register_backends.hpp"
@@ -86,6 +89,27 @@ void run_agreement(const AgreementCommandOptions& o, const GlobalOptions& g) {
   std::cout << (g.json ? json : md);
 }
 
+struct FeaturizeCommandOptions {
+  std::string spec;
+  std::string in;
+  std::string out;
+};
+
+void run_featurize(const FeaturizeCommandOptions& o, const GlobalOptions& g) {
+  const experiment::GraspDataSpec spec = experiment::load_grasp_data_spec(o.spec, g.data_dir);
+  const ObjectCatalog catalog = ObjectCatalog::load(g.data_dir + "/objects/catalog.json");
+  const experiment::GraspFeaturizeSummary s =
+      experiment::featurize_grasp_data(spec, catalog, o.in, o.out);
+  if (g.json) {
+    nlohmann::json j = {
+        {"outputs", s.outputs}, {"scenes", s.scenes}, {"labels", s.labels}, {"wall_s", s.wall_s}};
+    std::cout << j.dump() << "\n";
+  } else {
+    std::cout << "grasp-data featurize: " << s.labels << " labels of " << s.scenes
+              << " scenes written to " << o.out << " in " << s.wall_s << " s\n";
+  }
+}
+
 }  // namespace
 
 void register_grasp_data_command(CLI::App& app, const GlobalOptions& global) {
@@ -107,6 +131,20 @@ void register_grasp_data_command(CLI::App& app, const GlobalOptions& global) {
       ->capture_default_str();
   cmd->add_option("--limit", opts->limit, "Label at most this many pending scenes");
   cmd->callback([opts, &global] { run_grasp_data(*opts, global); });
+
+  auto feat = std::make_shared<FeaturizeCommandOptions>();
+  CLI::App* fe = top->add_subcommand(
+      "featurize",
+      "Recompute a dataset's features with this build (new features added to old labels; no "
+      "grasp executed again); writes a new dataset directory");
+  fe->add_option("--spec", feat->spec, "The grasp-data spec the dataset was generated from")
+      ->required()
+      ->check(CLI::ExistingFile);
+  fe->add_option("--in", feat->in, "Dataset directory (dataset.json, scenes/, *.jsonl)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  fe->add_option("--out", feat->out, "New dataset directory")->required();
+  fe->callback([feat, &global] { run_featurize(*feat, global); });
 
   auto agree = std::make_shared<AgreementCommandOptions>();
   CLI::App* ag = top->add_subcommand(

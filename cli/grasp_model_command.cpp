@@ -23,6 +23,7 @@ struct TrainCommandOptions {
   std::vector<std::string> data;
   std::string out;
   grasp::TrainOptions train;
+  std::vector<std::string> drop_features;
 };
 
 struct EvalCommandOptions {
@@ -34,7 +35,8 @@ struct EvalCommandOptions {
 };
 
 void run_train(const TrainCommandOptions& o, const GlobalOptions& g) {
-  const grasp::GraspDataset all = grasp::load_grasp_datasets(o.data);
+  const grasp::GraspDataset all =
+      grasp::drop_features(grasp::load_grasp_datasets(o.data), o.drop_features);
   const grasp::GraspQualityModel model = grasp::train_grasp_quality_model(all, o.train, o.out);
   const grasp::GraspDataset used = grasp::filter_by_engine(all, o.train.engine);
   nlohmann::ordered_json j;
@@ -58,16 +60,17 @@ void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
   const grasp::GraspQualityModel model = grasp::GraspQualityModel::load(o.model);
   const grasp::GraspDataset data = grasp::filter_by_kind(
       grasp::filter_by_engine(grasp::load_grasp_datasets(o.data), o.engine), o.kind);
-  if (data.feature_names != model.feature_names())
-    throw InputError(o.data[0] + "/dataset.json: feature_names differ from those of the model " +
-                     o.model + " (" + std::to_string(data.num_features()) + " vs " +
-                     std::to_string(model.feature_names().size()) +
-                     " features; evaluate on data with the model's features)");
+  const std::vector<std::size_t> columns =
+      grasp::model_feature_columns(model, data.feature_names, o.data[0] + "/dataset.json");
   if (data.rows() == 0)
     throw InputError(o.data[0] + ": no rows" +
                      (o.engine.empty() ? std::string() : " labelled by engine '" + o.engine + "'") +
                      (o.kind.empty() ? std::string() : " of scene kind '" + o.kind + "'"));
-  const std::vector<double> predicted = model.predict_batch(data.features, data.rows());
+  std::vector<float> rows;  // the model's columns of the data, in the model's order
+  rows.reserve(data.rows() * columns.size());
+  for (std::size_t r = 0; r < data.rows(); ++r)
+    for (std::size_t k : columns) rows.push_back(data.features[r * data.num_features() + k]);
+  const std::vector<double> predicted = model.predict_batch(rows, data.rows());
   const std::vector<grasp::ScorerMetrics> scorers = {
       grasp::evaluate_scorer("model", predicted, data),
       grasp::evaluate_scorer("analytic", data.analytic_quality, data)};
@@ -77,13 +80,14 @@ void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
   info.engine = o.engine;
   info.kind = o.kind;
   experiment::write_grasp_model_report(scorers, info, o.out);
+  experiment::write_grasp_predictions(data, predicted, o.out + "/predictions.csv");
   if (g.json) {
     std::cout << nlohmann::json::parse(experiment::grasp_model_metrics_json(scorers, info)).dump()
               << "\n";
   } else {
     std::cout << experiment::grasp_model_summary_markdown(scorers, info)
               << "\ngrasp-model eval: wrote " << o.out << "/{metrics.json,summary.md,"
-              << "reliability.png}\n";
+              << "reliability.png,predictions.csv}\n";
   }
 }
 
@@ -109,13 +113,16 @@ void register_grasp_model_command(CLI::App& app, const GlobalOptions& global) {
   train->add_option("--rounds", t->train.rounds, "Boosting rounds (trees)")->capture_default_str();
   train->add_option("--max-depth", t->train.max_depth, "Maximum tree depth")->capture_default_str();
   train->add_option("--eta", t->train.eta, "Learning rate")->capture_default_str();
+  train->add_option("--drop-feature", t->drop_features,
+                    "Train without this feature (repeatable; an ablation, or an older build's "
+                    "model from data with more features)");
   train->callback([t, &global] { run_train(*t, global); });
 
   auto e = std::make_shared<EvalCommandOptions>();
   CLI::App* eval = cmd->add_subcommand(
       "eval",
       "Score a grasp dataset with the model and the analytic quality; write metrics.json, "
-      "summary.md, reliability.png");
+      "summary.md, reliability.png, predictions.csv");
   eval->add_option("--model", e->model, "Model file written by `grasp-model train`")->required();
   eval->add_option("--data", e->data, "Grasp dataset directory (repeatable)")->required();
   eval->add_option("--engine", e->engine, "Evaluate only rows labelled by this engine");

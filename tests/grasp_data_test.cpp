@@ -6,15 +6,19 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "nbvgrasp/backends/register_backends.hpp"
+#include "nbvgrasp/core/config.hpp"
 #include "nbvgrasp/core/errors.hpp"
+#include "nbvgrasp/core/geometry.hpp"
 #include "nbvgrasp/experiment/grasp_data.hpp"
 #include "nbvgrasp/grasp/grasp_features.hpp"
 #include "nbvgrasp/robot/panda_model.hpp"
@@ -199,6 +203,198 @@ TEST_F(GraspDataGeneratorTest, ModelSelectionLabelsGraspsTheModelScoresAboveItsT
     above += q >= 0.7 ? 1 : 0;
   }
   EXPECT_EQ(above, 3);
+}
+
+// The small spec's dataset, generated once for the featurize tests.
+class GraspFeaturizeTest : public GraspDataGeneratorTest {
+ protected:
+  static const std::string& generated() {
+    static const std::string dir = [] {
+      experiment::GraspDataOptions o;
+      o.out_dir = out_dir("featurize_source");
+      experiment::generate_grasp_data(small_spec(), *catalog_, *model_, o);
+      return o.out_dir;
+    }();
+    return dir;
+  }
+  // A copy of the generated dataset, each line and the manifest passed through `edit`.
+  static std::string edited_copy(const std::string& name,
+                                 const std::function<void(nlohmann::json*)>& edit_line,
+                                 const std::function<void(nlohmann::json*)>& edit_manifest) {
+    const std::string dir = out_dir(name);
+    fs::create_directories(dir);
+    fs::copy(generated() + "/scenes", dir + "/scenes");
+    auto manifest = nlohmann::json::parse(slurp(generated() + "/dataset.json"));
+    edit_manifest(&manifest);
+    std::ofstream(dir + "/dataset.json") << manifest.dump(2) << "\n";
+    std::ifstream in(generated() + "/t-ode.jsonl");
+    std::ofstream out(dir + "/t-ode.jsonl", std::ios::binary);
+    std::string line;
+    while (std::getline(in, line)) {
+      auto j = nlohmann::json::parse(line);
+      edit_line(&j);
+      out << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+    }
+    return dir;
+  }
+};
+
+TEST_F(GraspFeaturizeTest, ThisBuildsDataComesBackByteForByte) {
+  const std::string out = out_dir("featurize_same");
+  const auto s = experiment::featurize_grasp_data(small_spec(), *catalog_, generated(), out);
+  EXPECT_EQ(s.labels, 6u);
+  EXPECT_EQ(s.scenes, 2u);
+  EXPECT_EQ(slurp(out + "/t-ode.jsonl"), slurp(generated() + "/t-ode.jsonl"));
+  EXPECT_EQ(slurp(out + "/dataset.json"), slurp(generated() + "/dataset.json"));
+  EXPECT_TRUE(fs::exists(out + "/scenes/packed-4100.json"));
+}
+
+// Data of an older build that computed fewer features (here: without the last five) gets them
+// without executing a grasp: the result is what this build's generator writes.
+TEST_F(GraspFeaturizeTest, OlderDataGainsTheNewFeatures) {
+  const auto drop_last = [](nlohmann::json* array) {
+    for (int k = 0; k < 5; ++k) array->erase(array->size() - 1);
+  };
+  const std::string old = edited_copy(
+      "featurize_old", [&](nlohmann::json* j) { drop_last(&j->at("features")); },
+      [&](nlohmann::json* m) { drop_last(&m->at("feature_names")); });
+  const std::string out = out_dir("featurize_new");
+  experiment::featurize_grasp_data(small_spec(), *catalog_, old, out);
+  EXPECT_EQ(slurp(out + "/t-ode.jsonl"), slurp(generated() + "/t-ode.jsonl"));
+  EXPECT_EQ(slurp(out + "/dataset.json"), slurp(generated() + "/dataset.json"));
+}
+
+TEST_F(GraspFeaturizeTest, AFeatureOfAnotherMapIsRefusedWithFileAndLine) {
+  bool first = true;
+  const std::string other = edited_copy(
+      "featurize_other",
+      [&](nlohmann::json* j) {
+        if (first) j->at("features")[0] = j->at("features")[0].get<double>() + 0.001;
+        first = false;
+      },
+      [](nlohmann::json*) {});
+  try {
+    experiment::featurize_grasp_data(small_spec(), *catalog_, other, out_dir("featurize_x"));
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("t-ode.jsonl:1"), std::string::npos) << what;
+    EXPECT_NE(what.find("'width'"), std::string::npos) << what;
+  }
+}
+
+TEST_F(GraspFeaturizeTest, ViewsOfAnotherSpecAreRefused) {
+  const experiment::GraspDataSpec other = experiment::parse_grasp_data_spec(
+      "name: t\nkinds: [packed]\nfirst_seed: 4100\nscenes: 2\nviews: {min: 4, max: 4}\n"
+      "grasps_per_scene: 3\n",
+      "other spec", test::data_dir());
+  try {
+    experiment::featurize_grasp_data(other, *catalog_, generated(), out_dir("featurize_v"));
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("views"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(GraspFeaturizeTest, MissingSceneFileAndExistingOutputAreNamed) {
+  const std::string no_scene = edited_copy(
+      "featurize_noscene", [](nlohmann::json*) {}, [](nlohmann::json*) {});
+  fs::remove(no_scene + "/scenes/packed-4100.json");
+  try {
+    experiment::featurize_grasp_data(small_spec(), *catalog_, no_scene, out_dir("featurize_n"));
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("packed-4100.json"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(experiment::featurize_grasp_data(small_spec(), *catalog_, generated(), no_scene),
+               InputError);  // it holds a dataset.json
+}
+
+// An experiment folder as views_from reads it: scenes/ and one record per trial with the views.
+std::string write_trial_records(const std::string& dir, const std::string& scene_file,
+                                const std::vector<std::pair<std::string, std::uint64_t>>& trials,
+                                const std::vector<Pose>& views) {
+  fs::create_directories(dir + "/scenes");
+  std::ofstream out(dir + "/t.jsonl");
+  for (const auto& [scene, seed] : trials) {
+    fs::copy_file(scene_file, dir + "/scenes/" + scene + ".json",
+                  fs::copy_options::overwrite_existing);
+    nlohmann::json r = {{"scene", scene}, {"seed", seed}, {"target", {{"id", "025_mug"}}}};
+    for (const Pose& T : views) {
+      const Eigen::Vector4d q = quat_xyzw(T);
+      r["view_records"].push_back(
+          {{"camera_true",
+            {{"position", {T.translation().x(), T.translation().y(), T.translation().z()}},
+             {"quaternion", {q[0], q[1], q[2], q[3]}}}}});
+    }
+    out << r.dump() << "\n";
+  }
+  return dir;
+}
+
+std::vector<Pose> two_views() {
+  const Config c;
+  return {hemisphere_view(c.workspace.center(), c.planner.hemisphere_radius, 0.3, 1.2),
+          hemisphere_view(c.workspace.center(), c.planner.hemisphere_radius, 2.5, 0.9)};
+}
+
+TEST_F(GraspFeaturizeTest, ViewsFromLabelsEachTrialsSceneOnItsViews) {
+  const std::string trials =
+      write_trial_records(out_dir("trials"), generated() + "/scenes/packed-4100.json",
+                          {{"packed-7000", 7000}}, two_views());
+  const experiment::GraspDataSpec spec = experiment::parse_grasp_data_spec(
+      "name: v\nviews_from: " + trials + "\ngrasps_per_scene: 2\n", "views spec", test::data_dir());
+  ASSERT_EQ(spec.scene_count, 1);
+  experiment::GraspDataOptions o;
+  o.out_dir = out_dir("views_from");
+  const auto summary = experiment::generate_grasp_data(spec, *catalog_, *model_, o);
+  EXPECT_EQ(summary.labels, 2u);
+  std::ifstream in(summary.output);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j.at("scene"), "packed-7000");
+    EXPECT_EQ(j.at("scene_seed"), 7000);
+    EXPECT_EQ(j.at("kind"), "packed");
+    EXPECT_EQ(j.at("trial_target"), "025_mug");
+    ASSERT_EQ(j.at("views").size(), 2u);
+    const auto& v = j.at("views")[1];
+    EXPECT_NEAR(v[0].get<double>(), two_views()[1].translation().x(), 1e-12);
+    EXPECT_NEAR(v[2].get<double>(), two_views()[1].translation().z(), 1e-12);
+  }
+  // The trial's scene file is kept beside the labels, and the features come back the same.
+  EXPECT_EQ(slurp(o.out_dir + "/scenes/packed-7000.json"),
+            slurp(generated() + "/scenes/packed-4100.json"));
+  const std::string again = out_dir("views_from_featurized");
+  experiment::featurize_grasp_data(spec, *catalog_, o.out_dir, again);
+  EXPECT_EQ(slurp(again + "/v-ode.jsonl"), slurp(summary.output));
+}
+
+TEST_F(GraspFeaturizeTest, ViewsFromRefusesGeneratorFieldsEvaluationSeedsAndRepeats) {
+  const std::string scene = generated() + "/scenes/packed-4100.json";
+  const auto parse = [](const std::string& yaml) {
+    return experiment::parse_grasp_data_spec(yaml, "views spec", test::data_dir());
+  };
+  const std::string ok =
+      write_trial_records(out_dir("trials_ok"), scene, {{"pile-7001", 7001}}, two_views());
+  EXPECT_THROW(parse("name: v\nviews_from: " + ok + "\nscenes: 3\n"), ConfigError);
+  EXPECT_THROW(parse("name: v\nviews_from: /nonexistent/trials\n"), ConfigError);
+  const std::string eval =
+      write_trial_records(out_dir("trials_eval"), scene, {{"pile-1050", 1050}}, two_views());
+  try {
+    parse("name: v\nviews_from: " + eval + "\n");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("1000-1099"), std::string::npos) << e.what();
+  }
+  const std::string twice = write_trial_records(
+      out_dir("trials_twice"), scene, {{"pile-7002", 7002}, {"pile-7002", 7002}}, two_views());
+  try {
+    parse("name: v\nviews_from: " + twice + "\n");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("twice"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ChooseGraspsPerObject, EachObjectsBestComesFirst) {

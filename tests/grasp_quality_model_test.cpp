@@ -699,6 +699,34 @@ TEST(GraspDataset, FilterByKindKeepsTheRowsOfThatSceneKind) {
   EXPECT_EQ(filter_by_kind(d, "tabletop").rows(), 0u);
 }
 
+TEST(GraspDataset, DropFeaturesKeepsTheOthersInOrder) {
+  const fs::path dir = test_dir();
+  write_synthetic(dir / "data", 0, 2, 5, 13);
+  const GraspDataset d = load_grasp_dataset((dir / "data").string());
+  const GraspDataset kept = drop_features(d, {d.feature_names[1], d.feature_names[4]});
+  ASSERT_EQ(kept.num_features(), d.num_features() - 2);
+  EXPECT_EQ(kept.feature_names, (std::vector<std::string>{d.feature_names[0], d.feature_names[2],
+                                                          d.feature_names[3], d.feature_names[5]}));
+  ASSERT_EQ(kept.rows(), d.rows());
+  EXPECT_EQ(kept.labels, d.labels);
+  for (std::size_t r = 0; r < d.rows(); ++r) {
+    const float* a = &d.features[r * d.num_features()];
+    const float* b = &kept.features[r * kept.num_features()];
+    EXPECT_EQ(b[0], a[0]);
+    EXPECT_EQ(b[1], a[2]);
+    EXPECT_EQ(b[2], a[3]);
+    // NaN (missing) stays NaN.
+    EXPECT_TRUE(std::isnan(a[5]) ? std::isnan(b[3]) : b[3] == a[5]);
+  }
+  EXPECT_EQ(drop_features(d, {}).features.size(), d.features.size());
+  try {
+    drop_features(d, {"no_such_feature"});
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'no_such_feature'"), std::string::npos) << e.what();
+  }
+}
+
 TEST(GraspDataset, ObjectIsOptionalButMustBeAString) {
   const fs::path dir = test_dir() / "data";
   write_dataset_json(dir, 1);

@@ -3,6 +3,7 @@
 // and from rendered views of a YCB scene, the registry,
 // the semantic grasp filter (eq. 6) and the stability window.
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -21,7 +22,9 @@
 #include "nbvgrasp/grasp/antipodal_detector.hpp"
 #include "nbvgrasp/grasp/grasp.hpp"
 #include "nbvgrasp/grasp/grasp_detector.hpp"
+#include "nbvgrasp/grasp/grasp_features.hpp"
 #include "nbvgrasp/grasp/grasp_filter.hpp"
+#include "nbvgrasp/grasp/grasp_quality_model.hpp"
 #include "nbvgrasp/grasp/learned_detector.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
 #include "nbvgrasp/sim/rgbd_renderer.hpp"
@@ -545,6 +548,69 @@ TEST(LearnedDetector, CandidatesTurnTheCameraAwayFromATallNeighbour) {
   ASSERT_GT(alone.size(), 4u);
   // Measured 26 of 32; 18 when the camera side is not chosen.
   EXPECT_GE(beside.size() * 10, alone.size() * 7);
+}
+
+// The mass features: a 20 cm bar grasped across its middle has the material's centroid on the
+// closing line (no lever arm for gravity); grasped 7 cm from its middle, the centroid of the bar
+// within 10 cm lies about 3.5 cm inward, horizontally, and more material is near the middle.
+TEST(LearnedDetector, MassFeaturesGiveTheLeverArmOfABarGraspedOffCentre) {
+  const perception::TsdfVolume bar =
+      integrate(BoxScene{{box_on_table(0.5, 0.0, Vector3d(0.2, 0.04, 0.04))}}, top_views());
+  const auto feature = [](const GraspCandidate& c, const std::string& name) {
+    const auto& names = grasp_feature_names();
+    const auto it = std::find(names.begin(), names.end(), name);
+    EXPECT_NE(it, names.end()) << name;
+    return c.features[static_cast<std::size_t>(it - names.begin())];
+  };
+  LearnedDetectorOptions o;
+  o.check_descent = false;
+  CertainRejection r_mid = CertainRejection::kNone, r_end = CertainRejection::kNone;
+  const GraspCandidate mid = evaluate_learned_candidate(
+      bar, top_down_pose(Vector3d(0.5, 0.0, 0.02), Vector3d::UnitY()), o, &r_mid);
+  const GraspCandidate end = evaluate_learned_candidate(
+      bar, top_down_pose(Vector3d(0.57, 0.0, 0.02), Vector3d::UnitY()), o, &r_end);
+  ASSERT_EQ(r_mid, CertainRejection::kNone);
+  ASSERT_EQ(r_end, CertainRejection::kNone);
+  EXPECT_LT(feature(mid, "arm_10cm"), 0.5 * voxel());
+  EXPECT_LT(feature(mid, "arm_5cm"), 0.5 * voxel());
+  EXPECT_GT(feature(end, "arm_10cm"), 0.025);
+  EXPECT_LT(feature(end, "arm_10cm"), 0.045);
+  EXPECT_GT(feature(end, "arm_5cm"), 0.005);
+  EXPECT_GT(feature(mid, "mass_10cm"), feature(end, "mass_10cm"));
+  // At least the bar's 4 x 4 x 20 cm (0.32 l) within 10 cm of its middle, the hidden space below
+  // its top face included.
+  EXPECT_GT(feature(mid, "mass_10cm"), 0.3);
+  for (const GraspCandidate* c : {&mid, &end})
+    for (float f : c->features) EXPECT_TRUE(std::isfinite(f));
+}
+
+// A model of an older build names fewer features than this build computes: it keeps working on
+// its own features (the previous model file, data/models/grasp_quality_ode_uniform.json, was
+// trained on the first 28).
+TEST(LearnedDetector, ModelOnASubsetOfTheFeaturesScoresTheirColumns) {
+  const auto model = std::make_shared<const GraspQualityModel>(
+      GraspQualityModel::load(default_data_dir() + "/models/grasp_quality_ode_uniform.json"));
+  ASSERT_LT(model->feature_names().size(), grasp_feature_names().size());
+  LearnedDetector det(LearnedDetectorOptions{}, model);
+  const std::vector<GraspCandidate> candidates = det.candidates(cube_map(), false);
+  ASSERT_FALSE(candidates.empty());
+  const std::vector<double> q = predict_candidate_quality(*model, candidates);
+  const std::vector<std::size_t> columns =
+      model_feature_columns(*model, grasp_feature_names(), "test");
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    std::vector<float> row;
+    for (std::size_t k : columns) row.push_back(candidates[i].features[k]);
+    EXPECT_EQ(q[i], std::clamp(model->predict(row), 0.0, 1.0));
+  }
+  std::vector<std::string> fewer(grasp_feature_names().begin(), grasp_feature_names().end() - 10);
+  try {
+    model_feature_columns(*model, fewer, "old.json");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("old.json"), std::string::npos) << what;
+    EXPECT_NE(what.find("'analytic_antipodal'"), std::string::npos) << what;
+  }
 }
 
 TEST(LearnedDetector, MissingModelFileIsNamed) {

@@ -5,6 +5,7 @@ nbvgrasp_add_module(experiment
     backend_comparison.cpp
     expansion.cpp
     grasp_data.cpp
+    grasp_data_features.cpp
     grasp_model_report.cpp
     oracle_grasps.cpp
     output_files.cpp

@@ -14,6 +14,7 @@
 #include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
+#include "grasp_data_internal.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/core/rng.hpp"
@@ -35,9 +36,7 @@ namespace nbvgrasp::experiment {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace {
-
-constexpr int kFormatVersion = 1;
+namespace detail {
 
 json pose_array(const Pose& T) {
   const Eigen::Vector4d q = quat_xyzw(T);
@@ -45,9 +44,115 @@ json pose_array(const Pose& T) {
   return json::array({p.x(), p.y(), p.z(), q[0], q[1], q[2], q[3]});
 }
 
+perception::TsdfVolume fuse_label_views(const sim::Scene& scene, const ObjectCatalog& catalog,
+                                        const Config& config, const std::vector<Pose>& views) {
+  const sim::RgbdRenderer renderer(scene, catalog);
+  perception::TsdfVolume tsdf(config);
+  for (const Pose& T : views) {
+    const sim::RgbdFrame frame =
+        renderer.render(T, config.camera.intrinsics, config.camera.near, config.camera.far,
+                        sim::RenderChannels::kDepthInstance);
+    tsdf.integrate(frame.depth, config.camera.intrinsics, T, config.tsdf.max_depth);
+  }
+  return tsdf;
+}
+
+std::vector<Pose> label_views(const GraspDataSpec& spec, const std::string& scene,
+                              std::uint64_t seed) {
+  if (!spec.recorded.empty()) {
+    for (const RecordedViews& r : spec.recorded)
+      if (r.scene == scene) return r.views;
+    throw InputError(spec.source + ": scene " + scene + " is not among the records of " +
+                     spec.views_from);
+  }
+  const Config& config = spec.base;
+  Rng rng = make_rng(seed, "grasp-data-views");
+  const int n_views =
+      spec.min_views + static_cast<int>(uniform_index(
+                           rng, static_cast<std::uint64_t>(spec.max_views - spec.min_views + 1)));
+  std::vector<Pose> views;
+  for (int k = 0; k < n_views; ++k) {
+    const double azimuth = uniform(rng, 0.0, 2.0 * M_PI);
+    const double elevation =
+        deg_to_rad(uniform(rng, spec.min_elevation_deg, spec.max_elevation_deg));
+    views.push_back(hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius,
+                                    azimuth, elevation));
+  }
+  return views;
+}
+
+grasp::LearnedDetectorOptions label_detector_options(const Config& config) {
+  grasp::LearnedDetectorOptions lo;
+  lo.sampler.friction_coefficient = config.grasp.friction_coefficient;
+  return lo;
+}
+
+}  // namespace detail
+
+namespace {
+
+using detail::pose_array;
+
+constexpr int kFormatVersion = 1;
+
 std::string scene_name(const GraspDataSpec& spec, int i) {
+  if (!spec.recorded.empty()) return spec.recorded[static_cast<std::size_t>(i)].scene;
   return spec.kinds[static_cast<std::size_t>(i) % spec.kinds.size()] + "-" +
          std::to_string(spec.first_seed + static_cast<std::uint64_t>(i));
+}
+
+// The scenes and views of an experiment's records (GraspDataSpec::views_from).
+std::vector<RecordedViews> read_recorded_views(const std::string& dir, const std::string& source) {
+  if (!fs::is_directory(dir))
+    throw ConfigError(source + ": views_from: '" + dir +
+                      "' is not a folder (an experiment's --out: scenes/ and *.jsonl records)");
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".jsonl") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw ConfigError(source + ": views_from: no *.jsonl records in " + dir);
+  std::vector<RecordedViews> out;
+  std::set<std::string> seen;
+  for (const std::string& file : files) {
+    const records::ResultsFile records = records::read_results_file(file);
+    for (std::size_t n = 0; n < records.lines.size(); ++n) {
+      const std::string where = file + ":" + std::to_string(n + 1);
+      try {
+        const json r = json::parse(records.lines[n]);
+        RecordedViews v;
+        v.scene = r.at("scene").get<std::string>();
+        v.seed = r.at("seed").get<std::uint64_t>();
+        v.kind = v.scene.substr(0, v.scene.rfind('-'));
+        v.target = r.at("target").at("id").get<std::string>();
+        for (const json& view : r.at("view_records")) {
+          const json& cam = view.at("camera_true");
+          const auto p = cam.at("position").get<std::vector<double>>();
+          const auto q = cam.at("quaternion").get<std::vector<double>>();
+          if (p.size() != 3 || q.size() != 4)
+            throw InputError(where + ": camera_true needs a position (3) and a quaternion (4)");
+          v.views.push_back(pose_from_xyz_quat(Eigen::Vector3d(p[0], p[1], p[2]),
+                                               Eigen::Vector4d(q[0], q[1], q[2], q[3]), where));
+        }
+        if (v.views.empty()) throw InputError(where + ": the trial has no view");
+        if (v.seed >= 1000 && v.seed <= 1099)
+          throw ConfigError(where + ": scene " + v.scene + " has seed " + std::to_string(v.seed) +
+                            ", one of the evaluation scenes 1000-1099 of the paper's tables; "
+                            "grasp data must come from other seeds");
+        if (!seen.insert(v.scene).second)
+          throw ConfigError(where + ": scene " + v.scene +
+                            " appears twice (views_from takes one trial per scene: one policy "
+                            "and seed per experiment folder)");
+        out.push_back(std::move(v));
+      } catch (const json::exception& e) {
+        throw InputError(where +
+                         ": not a trial record with scene, seed, target.id and "
+                         "view_records[].camera_true (" +
+                         std::string(e.what()) + ")");
+      }
+    }
+  }
+  if (out.empty()) throw ConfigError(source + ": views_from: no trial records in " + dir);
+  return out;
 }
 
 template <class T>
@@ -72,14 +177,25 @@ struct SceneLabels {
 SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalog& catalog,
                         const robot::PandaModel& robot, const GraspDataOptions& options,
                         double* wall_s) {
+  const RecordedViews* recorded =
+      spec.recorded.empty() ? nullptr : &spec.recorded[static_cast<std::size_t>(index)];
   const std::string name = scene_name(spec, index);
-  const std::string kind = spec.kinds[static_cast<std::size_t>(index) % spec.kinds.size()];
-  const std::uint64_t seed = spec.first_seed + static_cast<std::uint64_t>(index);
+  const std::string kind =
+      recorded ? recorded->kind : spec.kinds[static_cast<std::size_t>(index) % spec.kinds.size()];
+  const std::uint64_t seed =
+      recorded ? recorded->seed : spec.first_seed + static_cast<std::uint64_t>(index);
   const Config& config = spec.base;
   // The scene: generated once (ODE settling) and kept, so every engine labels the same one.
   const std::string scene_path = options.out_dir + "/scenes/" + name + ".json";
   sim::Scene scene;
   if (fs::exists(scene_path)) {
+    scene = sim::load_scene(scene_path, catalog);
+  } else if (recorded) {
+    // The trial's own scene file, kept beside the labels.
+    const std::string tmp = scene_path + ".tmp." + std::to_string(::getpid());
+    fs::copy_file(spec.views_from + "/scenes/" + name + ".json", tmp,
+                  fs::copy_options::overwrite_existing);
+    fs::rename(tmp, scene_path);
     scene = sim::load_scene(scene_path, catalog);
   } else {
     sim::SceneGeneratorOptions go;
@@ -93,29 +209,9 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
     // Through the file, so that the first engine starts from the same rounded poses as the next.
     scene = sim::load_scene(scene_path, catalog);
   }
-  // Random views on the hemisphere, fused as a trial fuses them.
-  Rng rng = make_rng(seed, "grasp-data-views");
-  const int n_views =
-      spec.min_views + static_cast<int>(uniform_index(
-                           rng, static_cast<std::uint64_t>(spec.max_views - spec.min_views + 1)));
-  std::vector<Pose> views;
-  for (int k = 0; k < n_views; ++k) {
-    const double azimuth = uniform(rng, 0.0, 2.0 * M_PI);
-    const double elevation =
-        deg_to_rad(uniform(rng, spec.min_elevation_deg, spec.max_elevation_deg));
-    views.push_back(hemisphere_view(config.workspace.center(), config.planner.hemisphere_radius,
-                                    azimuth, elevation));
-  }
-  const sim::RgbdRenderer renderer(scene, catalog);
-  perception::TsdfVolume tsdf(config);
-  for (const Pose& T : views) {
-    const sim::RgbdFrame frame =
-        renderer.render(T, config.camera.intrinsics, config.camera.near, config.camera.far,
-                        sim::RenderChannels::kDepthInstance);
-    tsdf.integrate(frame.depth, config.camera.intrinsics, T, config.tsdf.max_depth);
-  }
-  grasp::LearnedDetectorOptions lo;
-  lo.sampler.friction_coefficient = config.grasp.friction_coefficient;
+  const std::vector<Pose> views = detail::label_views(spec, name, seed);
+  const perception::TsdfVolume tsdf = detail::fuse_label_views(scene, catalog, config, views);
+  const grasp::LearnedDetectorOptions lo = detail::label_detector_options(config);
   const std::shared_ptr<const grasp::GraspQualityModel> selector =
       spec.selection_model.empty() ? nullptr
                                    : grasp::load_shared_grasp_quality_model(spec.selection_model);
@@ -209,6 +305,7 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
                  {"analytic_rejection", grasp::to_string(c.analytic_rejection)},
                  // Resume needs to know where a scene's block ends (a torn block is redone).
                  {"last_of_scene", n + 1 == chosen.size()}};
+    if (recorded) line["trial_target"] = recorded->target;
     if (selector) {  // uniform lines keep the bytes of the datasets before this field
       line["selection"] = "model";
       line["selection_quality"] = selection_q[ci];
@@ -309,14 +406,20 @@ GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::str
   static const std::set<std::string> known = {
       "name",        "kinds",         "first_seed",       "scenes",
       "views",       "elevation_deg", "grasps_per_scene", "overrides",
-      "description", "selection"};
+      "description", "selection",     "views_from"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     if (!known.count(key))
       throw ConfigError(source + ": unknown field '" + key +
                         "' (expected name, kinds, first_seed, scenes, views, elevation_deg, "
-                        "grasps_per_scene, selection, overrides)");
+                        "grasps_per_scene, selection, views_from, overrides)");
   }
+  if (root["views_from"])
+    for (const char* key : {"kinds", "first_seed", "scenes", "views", "elevation_deg"})
+      if (root[key])
+        throw ConfigError(source + ": '" + key +
+                          "' does not apply with views_from (the trial records give the scenes "
+                          "and views)");
   GraspDataSpec s;
   s.source = source;
   if (root["name"]) s.name = read<std::string>(root["name"], "name", source);
@@ -369,6 +472,13 @@ GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::str
       throw ConfigError(source + ": selection.min_quality must lie in [0, 1] (value " +
                         std::to_string(s.selection_min_quality) + ")");
   }
+  if (root["views_from"]) {
+    fs::path dir = read<std::string>(root["views_from"], "views_from", source);
+    if (dir.is_relative()) dir = fs::path(source).parent_path() / dir;
+    s.views_from = dir.lexically_normal().string();
+    s.recorded = read_recorded_views(s.views_from, source);
+    s.scene_count = static_cast<int>(s.recorded.size());
+  }
   s.base = load_config(data_dir + "/configs/paper.yaml");
   if (const YAML::Node& o = root["overrides"]) {
     if (!o.IsMap()) throw ConfigError(source + ": overrides must map section.key to a value");
@@ -381,7 +491,7 @@ GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::str
   }
   s.base.validate();
   const std::uint64_t last = s.first_seed + static_cast<std::uint64_t>(s.scene_count) - 1;
-  if (s.first_seed <= 1099 && last >= 1000)
+  if (s.recorded.empty() && s.first_seed <= 1099 && last >= 1000)
     throw ConfigError(source + ": seeds " + std::to_string(s.first_seed) + "-" +
                       std::to_string(last) +
                       " overlap the evaluation scenes 1000-1099 of the paper's tables; grasp data "

@@ -152,4 +152,23 @@ void write_grasp_model_report(const std::vector<grasp::ScorerMetrics>& scorers,
   plot_reliability(scorers, (d / "reliability.png").string());
 }
 
+void write_grasp_predictions(const grasp::GraspDataset& data, const std::vector<double>& model,
+                             const std::string& path) {
+  if (model.size() != data.rows())
+    throw InputError("predictions: " + std::to_string(model.size()) + " scores for " +
+                     std::to_string(data.rows()) + " rows");
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw InputError(path + ": cannot be written");
+  out << "scene,engine,candidate,object,kind,outcome,label,model,analytic\n";
+  char buf[64];
+  for (std::size_t i = 0; i < data.rows(); ++i) {
+    out << data.groups[i] << ',' << data.engines[i] << ',' << data.candidates[i] << ','
+        << data.objects[i] << ',' << data.kinds[i] << ',' << data.outcomes[i] << ','
+        << data.labels[i];
+    std::snprintf(buf, sizeof(buf), ",%.9g,%.9g\n", model[i], data.analytic_quality[i]);
+    out << buf;
+  }
+  if (!out) throw InputError(path + ": could not be written completely");
+}
+
 }  // namespace nbvgrasp::experiment

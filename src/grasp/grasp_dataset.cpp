@@ -215,4 +215,26 @@ GraspDataset filter_by_kind(const GraspDataset& data, const std::string& kind) {
   return filter_rows(data, [&](std::size_t i) { return data.kinds[i] == kind; });
 }
 
+GraspDataset drop_features(const GraspDataset& data, const std::vector<std::string>& names) {
+  std::vector<bool> drop(data.num_features(), false);
+  for (const std::string& name : names) {
+    const auto it = std::find(data.feature_names.begin(), data.feature_names.end(), name);
+    if (it == data.feature_names.end())
+      throw InputError("drop feature '" + name + "': the dataset has no such feature (it has " +
+                       std::to_string(data.num_features()) + ", see its dataset.json)");
+    drop[static_cast<std::size_t>(it - data.feature_names.begin())] = true;
+  }
+  if (names.empty()) return data;
+  GraspDataset out = data;
+  out.feature_names.clear();
+  out.features.clear();
+  for (std::size_t k = 0; k < data.num_features(); ++k)
+    if (!drop[k]) out.feature_names.push_back(data.feature_names[k]);
+  out.features.reserve(data.rows() * out.num_features());
+  for (std::size_t r = 0; r < data.rows(); ++r)
+    for (std::size_t k = 0; k < data.num_features(); ++k)
+      if (!drop[k]) out.features.push_back(data.features[r * data.num_features() + k]);
+  return out;
+}
+
 }  // namespace nbvgrasp::grasp

@@ -509,4 +509,22 @@ GraspQualityModel train_grasp_quality_model(const GraspDataset& all, const Train
   return GraspQualityModel(b, std::move(forest), data.feature_names, out_path);
 }
 
+std::vector<std::size_t> model_feature_columns(const GraspQualityModel& model,
+                                               const std::vector<std::string>& available,
+                                               const std::string& context) {
+  std::vector<std::size_t> columns;
+  columns.reserve(model.feature_names().size());
+  for (const std::string& name : model.feature_names()) {
+    const auto it = std::find(available.begin(), available.end(), name);
+    if (it == available.end())
+      throw InputError(context + ": lacks the feature '" + name + "' of the model " + model.path() +
+                       " (" + std::to_string(available.size()) + " features vs " +
+                       std::to_string(model.feature_names().size()) +
+                       "); retrain the model or recompute the features with `nbvgrasp grasp-data "
+                       "featurize`");
+    columns.push_back(static_cast<std::size_t>(it - available.begin()));
+  }
+  return columns;
+}
+
 }  // namespace nbvgrasp::grasp

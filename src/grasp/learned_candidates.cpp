@@ -16,9 +16,8 @@ LearnedDetector::LearnedDetector(const LearnedDetectorOptions& options,
                                  std::shared_ptr<const GraspQualityModel> model)
     : options_(options), model_(std::move(model)) {
   options_.validate();
-  if (model_ && model_->feature_names() != grasp_feature_names())
-    throw InputError("learned detector: the model '" + model_->path() +
-                     "' was trained on other features than this build computes; retrain it");
+  // A model trained on a subset of this build's features (an older build's) works.
+  if (model_) model_feature_columns(*model_, grasp_feature_names(), "learned detector");
 }
 
 LearnedDetector::~LearnedDetector() = default;

@@ -11,10 +11,17 @@ namespace nbvgrasp::grasp {
 
 std::vector<double> predict_candidate_quality(const GraspQualityModel& model,
                                               const std::vector<GraspCandidate>& candidates) {
+  const std::vector<std::size_t> columns =
+      model_feature_columns(model, grasp_feature_names(), "learned detector");
   std::vector<float> rows;
-  rows.reserve(candidates.size() * kGraspFeatureCount);
-  for (const GraspCandidate& c : candidates)
-    rows.insert(rows.end(), c.features.begin(), c.features.end());
+  rows.reserve(candidates.size() * columns.size());
+  if (columns.size() == kGraspFeatureCount) {  // the model's features are this build's
+    for (const GraspCandidate& c : candidates)
+      rows.insert(rows.end(), c.features.begin(), c.features.end());
+  } else {
+    for (const GraspCandidate& c : candidates)
+      for (std::size_t k : columns) rows.push_back(c.features[k]);
+  }
   std::vector<double> q = model.predict_batch(rows.data(), candidates.size());
   for (double& v : q) v = std::clamp(v, 0.0, 1.0);
   return q;

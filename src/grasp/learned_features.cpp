@@ -34,10 +34,16 @@ const std::vector<std::string>& grasp_feature_names() {
       "finger_sweep_unknown",  // the fingers' closing sweep volume at the grasp
       "finger_sweep_occupied",
       "analytic_antipodal",  // the analytic detector's four factors, unclamped by its rules
-      "analytic_support",
-      "analytic_observed",
-      "analytic_width",
+      "analytic_support", "analytic_observed", "analytic_width",
       "gradient_norm",  // mean TSDF gradient at the contacts (map sharpness)
+      // What the hand lifts beyond its pads: material or hidden space (not observed free) in
+      // world-aligned cubes around the TCP, as a mass proxy, and the horizontal distance of its
+      // centroid from the closing line, the lever arm gravity twists the grasp about the pads with.
+      "mass_5cm",   // litres not free within 5 cm (cube half side) of the TCP
+      "arm_5cm",    // m from the closing line to that volume's centroid, horizontally
+      "mass_10cm",  // ... within 10 cm
+      "arm_10cm",
+      "rise_10cm",  // m of that centroid above the TCP (world z)
   };
   return names;
 }
@@ -128,29 +134,64 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
       int* col = &occupied_below_[(static_cast<std::size_t>(i) * n_ + j) * (n_ + 1)];
       for (int k = 0; k < n_; ++k) col[k + 1] = col[k] + (f.voxel_state(i, j, k) == kOccupied);
     }
-  // Summed-volume table of the voxels that are not free.
+  // Summed-volume tables of the voxels that are not free: their count and index moments.
   const std::size_t side = static_cast<std::size_t>(n_) + 1;
-  nonfree_sums_.assign(side * side * side, 0);
-  auto at = [&](std::size_t i, std::size_t j, std::size_t k) -> int& {
-    return nonfree_sums_[(i * side + j) * side + k];
+  auto summed = [&](std::vector<int>* table, auto&& counts, auto&& value) {
+    table->assign(side * side * side, 0);
+    auto at = [&](std::size_t i, std::size_t j, std::size_t k) -> int& {
+      return (*table)[(i * side + j) * side + k];
+    };
+    for (int i = 1; i <= n_; ++i)
+      for (int j = 1; j <= n_; ++j)
+        for (int k = 1; k <= n_; ++k)
+          at(i, j, k) =
+              (counts(f.voxel_state(i - 1, j - 1, k - 1)) ? value(i - 1, j - 1, k - 1) : 0) +
+              at(i - 1, j, k) + at(i, j - 1, k) + at(i, j, k - 1) - at(i - 1, j - 1, k) -
+              at(i - 1, j, k - 1) - at(i, j - 1, k - 1) + at(i - 1, j - 1, k - 1);
   };
-  for (int i = 1; i <= n_; ++i)
-    for (int j = 1; j <= n_; ++j)
-      for (int k = 1; k <= n_; ++k)
-        at(i, j, k) = (f.voxel_state(i - 1, j - 1, k - 1) != kFree) + at(i - 1, j, k) +
-                      at(i, j - 1, k) + at(i, j, k - 1) - at(i - 1, j - 1, k) -
-                      at(i - 1, j, k - 1) - at(i, j - 1, k - 1) + at(i - 1, j - 1, k - 1);
+  const auto nonfree = [](std::uint8_t state) { return state != kFree; };
+  summed(&nonfree_sums_, nonfree, [](int, int, int) { return 1; });
+  // The mass features count the same voxels (hidden space inside and below objects included).
+  summed(&mass_i_sums_, nonfree, [](int i, int, int) { return i; });
+  summed(&mass_j_sums_, nonfree, [](int, int j, int) { return j; });
+  summed(&mass_k_sums_, nonfree, [](int, int, int k) { return k; });
 }
 
-bool FeatureEvaluator::box_free(const int* lo, const int* hi) const {
+int FeatureEvaluator::box_sum(const std::vector<int>& table, const int* lo, const int* hi) const {
   const std::size_t side = static_cast<std::size_t>(n_) + 1;
-  const int* t = nonfree_sums_.data();
+  const int* t = table.data();
   const std::size_t i0 = lo[0] * side, i1 = (hi[0] + 1) * side, j0 = lo[1], j1 = hi[1] + 1;
   const std::size_t k0 = lo[2], k1 = hi[2] + 1;
   auto at = [&](std::size_t i, std::size_t j, std::size_t k) { return t[(i + j) * side + k]; };
   return at(i1, j1, k1) - at(i0, j1, k1) - at(i1, j0, k1) - at(i1, j1, k0) + at(i0, j0, k1) +
-             at(i0, j1, k0) + at(i1, j0, k0) - at(i0, j0, k0) ==
-         0;
+         at(i0, j1, k0) + at(i1, j0, k0) - at(i0, j0, k0);
+}
+
+FeatureEvaluator::Mass FeatureEvaluator::mass_near(const Eigen::Vector3d& c, double half) const {
+  Mass m;
+  const Eigen::Vector3d& origin = analytic_.field().origin();
+  int lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    // The voxels whose centres lie in [c - half, c + half].
+    lo[a] = std::max(0, static_cast<int>(std::ceil((c[a] - half - origin[a]) / h_ - 0.5)));
+    hi[a] = std::min(n_ - 1, static_cast<int>(std::floor((c[a] + half - origin[a]) / h_ - 0.5)));
+  }
+  // Above the table only: the grid reaches below its top, where the table's own surface lies.
+  lo[2] = std::max(lo[2], static_cast<int>(std::ceil((o_.sampler.table_height - origin.z()) / h_)));
+  for (int a = 0; a < 3; ++a)
+    if (lo[a] > hi[a]) return m;
+  const int count = box_sum(nonfree_sums_, lo, hi);
+  if (count == 0) return m;
+  m.volume = count * h_ * h_ * h_;
+  const double inv = 1.0 / count;
+  m.centroid = origin + h_ * Eigen::Vector3d(box_sum(mass_i_sums_, lo, hi) * inv + 0.5,
+                                             box_sum(mass_j_sums_, lo, hi) * inv + 0.5,
+                                             box_sum(mass_k_sums_, lo, hi) * inv + 0.5);
+  return m;
+}
+
+bool FeatureEvaluator::box_free(const int* lo, const int* hi) const {
+  return box_sum(nonfree_sums_, lo, hi) == 0;
 }
 
 bool FeatureEvaluator::voxels_free(const double* glo, const double* ghi) const {
@@ -416,6 +457,18 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   v[i++] = clip(observed, 0.0, 1.0);
   v[i++] = clip(upper * lower, 0.0, 1.0);
   v[i++] = clip(grad, 0.0, 1000.0);
+  // Gravity's torque about the closing line is the weight times the centroid's horizontal
+  // distance from that line: |(r x -e_z) . y| for r = centroid - TCP.
+  auto arm = [&](const Mass& m) {
+    const Eigen::Vector3d r = m.centroid - c;
+    return std::abs(r.y() * y.x() - r.x() * y.y());
+  };
+  const Mass near5 = mass_near(c, 0.05), near10 = mass_near(c, 0.10);
+  v[i++] = clip(1000.0 * near5.volume, 0.0, 1.0);
+  v[i++] = clip(near5.volume > 0.0 ? arm(near5) : 0.0, 0.0, 0.1);
+  v[i++] = clip(1000.0 * near10.volume, 0.0, 8.0);
+  v[i++] = clip(near10.volume > 0.0 ? arm(near10) : 0.0, 0.0, 0.2);
+  v[i++] = clip(near10.volume > 0.0 ? near10.centroid.z() - c.z() : 0.0, -0.2, 0.2);
   assert(i == kGraspFeatureCount);
 
   if (!with_analytic) return CertainRejection::kNone;

@@ -48,6 +48,15 @@ class FeatureEvaluator {
     return occupied_below_[base + k1 + 1] != occupied_below_[base + k0];
   }
 
+  /// Sum of a summed-volume table over the index box [lo, hi] (inclusive, inside the grid).
+  int box_sum(const std::vector<int>& table, const int* lo, const int* hi) const;
+  /// What is not free (material or hidden) among the voxels centred within `half` of c (a
+  /// world-aligned cube): its volume (m^3) and centroid (undefined when the volume is 0).
+  struct Mass {
+    double volume = 0.0;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  };
+  Mass mass_near(const Eigen::Vector3d& c, double half) const;
   /// Whether every voxel of the index box [lo, hi] (inclusive, inside the grid) is free.
   bool box_free(const int* lo, const int* hi) const;
   /// Whether every point with grid coordinates in [glo, ghi] is free (or outside the grid).
@@ -66,6 +75,8 @@ class FeatureEvaluator {
   /// Summed-volume table of the voxels that are not free: entry (i, j, k) counts those with all
   /// indices below (i, j, k), i, j, k = 0 .. n.
   std::vector<int> nonfree_sums_;
+  /// The same tables of the voxels' i, j, k indices (first moments of the voxels not free).
+  std::vector<int> mass_i_sums_, mass_j_sums_, mass_k_sums_;
 };
 
 }  // namespace nbvgrasp::grasp::detail

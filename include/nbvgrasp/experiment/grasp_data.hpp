@@ -22,6 +22,15 @@ class PandaModel;
 
 namespace nbvgrasp::experiment {
 
+/// A scene whose map is fused from the views a trial took (GraspDataSpec::views_from).
+struct RecordedViews {
+  std::string scene;  ///< the trial's scene name ("pile-2800"); its file is <views_from>/scenes/
+  std::uint64_t seed = 0;
+  std::string kind;         ///< the scene name's prefix ("pile")
+  std::string target;       ///< the trial's target object id
+  std::vector<Pose> views;  ///< the camera poses the trial fused (camera_true), in order
+};
+
 /// What `nbvgrasp grasp-data generate` labels (docs/GRASPING.md, "Grasp data"): VGN's
 /// self-supervised protocol on our own scenes, maps and engines.
 struct GraspDataSpec {
@@ -44,7 +53,13 @@ struct GraspDataSpec {
   /// over-confident (docs/GRASPING.md, "Grasps the model chooses").
   std::string selection_model;
   double selection_min_quality = 0.7;
-  Config base;  ///< data/configs/paper.yaml with the spec's overrides
+  /// Empty: generated scenes and random views. Otherwise an experiment's output folder (its
+  /// scenes/ and *.jsonl trial records): scene i is the i-th record's scene, fused from the views
+  /// that trial took, so the labels come from the maps trials see (occluded targets, the policy's
+  /// views). kinds, first_seed, scenes, views and elevation_deg do not apply.
+  std::string views_from;
+  std::vector<RecordedViews> recorded;  ///< read from views_from when the spec is loaded
+  Config base;                          ///< data/configs/paper.yaml with the spec's overrides
   std::vector<std::pair<std::string, std::string>> overrides;
 };
 
@@ -107,5 +122,24 @@ sim::GraspOutcome execute_grasp_from_pregrasp(const sim::Scene& scene, const Obj
 GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCatalog& catalog,
                                      const robot::PandaModel& robot,
                                      const GraspDataOptions& options);
+
+struct GraspFeaturizeSummary {
+  std::vector<std::string> outputs;  ///< label files written
+  std::size_t scenes = 0;            ///< scene blocks recomputed
+  std::size_t labels = 0;
+  double wall_s = 0.0;
+};
+
+/// Recomputes the features of every label of the dataset in `in_dir` (dataset.json, scenes/,
+/// *.jsonl, as generate_grasp_data writes them) with this build's feature list, without executing
+/// any grasp: each scene's map is fused again from its scene file and the stored views (spec.base
+/// gives the map's settings), its candidates found again and each label's candidate taken by
+/// index. Writes `out_dir` (a new directory) with the same lines, scenes and manifest but this
+/// build's features: what generate_grasp_data of this build writes for the same spec. InputError
+/// naming the file and line when a candidate's pose or width, or a feature that both builds
+/// compute, differs from the stored one (the data came from another map or sampler), when a file
+/// is missing, torn or not JSON, or out_dir already holds a dataset.
+GraspFeaturizeSummary featurize_grasp_data(const GraspDataSpec& spec, const ObjectCatalog& catalog,
+                                           const std::string& in_dir, const std::string& out_dir);
 
 }  // namespace nbvgrasp::experiment

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "nbvgrasp/grasp/grasp_dataset.hpp"
 #include "nbvgrasp/grasp/grasp_quality_metrics.hpp"
 
 namespace nbvgrasp::experiment {
@@ -23,6 +24,13 @@ struct GraspModelReportInfo {
 /// when a file cannot be written.
 void write_grasp_model_report(const std::vector<grasp::ScorerMetrics>& scorers,
                               const GraspModelReportInfo& info, const std::string& dir);
+
+/// One CSV row per dataset row (`dir`/predictions.csv of `grasp-model eval`): scene, engine,
+/// candidate, object, kind, outcome, label, the model's score and the analytic quality, so that
+/// choices can be studied offline (e.g. per object the top-scored grasp and whether it clears
+/// tau_q). Throws InputError when the file cannot be written or the sizes differ.
+void write_grasp_predictions(const grasp::GraspDataset& data, const std::vector<double>& model,
+                             const std::string& path);
 
 /// The pieces of write_grasp_model_report.
 std::string grasp_model_metrics_json(const std::vector<grasp::ScorerMetrics>& scorers,

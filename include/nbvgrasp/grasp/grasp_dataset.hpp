@@ -53,4 +53,9 @@ GraspDataset filter_by_engine(const GraspDataset& data, const std::string& engin
 /// The rows of scenes of `kind` ("packed", "pile"); an empty kind keeps every row.
 GraspDataset filter_by_kind(const GraspDataset& data, const std::string& kind);
 
+/// The dataset without the features named in `names` (the others keep their order): trains a
+/// model on a subset, as an ablation or to retrain a model of an older build that computed fewer.
+/// Throws InputError naming a feature the dataset does not have.
+GraspDataset drop_features(const GraspDataset& data, const std::vector<std::string>& names);
+
 }  // namespace nbvgrasp::grasp

@@ -93,6 +93,13 @@ class GraspQualityModel {
 /// GraspQualityModel::load.
 std::shared_ptr<const GraspQualityModel> load_shared_grasp_quality_model(const std::string& path);
 
+/// Where each of the model's features sits in `available` (the detector's or a dataset's feature
+/// list, by name), so that a model trained on fewer features than a later build computes keeps
+/// working. Throws InputError naming `context` and the first feature `available` lacks.
+std::vector<std::size_t> model_feature_columns(const GraspQualityModel& model,
+                                               const std::vector<std::string>& available,
+                                               const std::string& context);
+
 /// Trains the classifier on `data` (the rows of options.engine when set), writes the model file
 /// to out_path (XGBoost JSON plus the nbvgrasp attributes) and returns it. Throws InputError when
 /// the options are out of range, no row is left, the rows hold only one label, or out_path cannot

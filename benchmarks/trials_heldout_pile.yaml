@@ -1,0 +1,15 @@
+# Semantic-policy trials whose views feed grasp data on the maps trials see (held-out seeds 5300-5399;
+# docs/GRASPING.md, "Labels on the maps trials see"). The records' views, not their outcomes, are
+# used: `grasp-data generate` with `views_from` labels grasps on each trial's final map.
+#
+#   nbvgrasp experiment --config benchmarks/trials_heldout_pile.yaml --out trials/trials_heldout_pile --jobs 2
+experiment: trials_heldout_pile
+description: semantic trials on pile scenes 5300-5399 (views for grasp data)
+base_config: ../data/configs/paper.yaml
+backend: ode
+policies: [semantic]
+scenes:
+  generate:
+    kind: pile
+    seeds: {from: 5300, to: 5399}
+trial_seeds: scene

@@ -1,0 +1,15 @@
+# Semantic-policy trials whose views feed grasp data on the maps trials see (training seeds 3000-3099;
+# docs/GRASPING.md, "Labels on the maps trials see"). The records' views, not their outcomes, are
+# used: `grasp-data generate` with `views_from` labels grasps on each trial's final map.
+#
+#   nbvgrasp experiment --config benchmarks/trials_train_packed.yaml --out trials/trials_train_packed --jobs 2
+experiment: trials_train_packed
+description: semantic trials on packed scenes 3000-3099 (views for grasp data)
+base_config: ../data/configs/paper.yaml
+backend: ode
+policies: [semantic]
+scenes:
+  generate:
+    kind: packed
+    seeds: {from: 3000, to: 3099}
+trial_seeds: scene

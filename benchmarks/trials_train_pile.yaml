@@ -1,0 +1,15 @@
+# Semantic-policy trials whose views feed grasp data on the maps trials see (training seeds 2800-2999;
+# docs/GRASPING.md, "Labels on the maps trials see"). The records' views, not their outcomes, are
+# used: `grasp-data generate` with `views_from` labels grasps on each trial's final map.
+#
+#   nbvgrasp experiment --config benchmarks/trials_train_pile.yaml --out trials/trials_train_pile --jobs 2
+experiment: trials_train_pile
+description: semantic trials on pile scenes 2800-2999 (views for grasp data)
+base_config: ../data/configs/paper.yaml
+backend: ode
+policies: [semantic]
+scenes:
+  generate:
+    kind: pile
+    seeds: {from: 2800, to: 2999}
+trial_seeds: scene
