@@ -547,6 +547,46 @@ TEST(GraspModelCli, ErrorsAreOneLineAndNonZero) {
   EXPECT_NE(t.output.find("part-000.jsonl:1"), std::string::npos) << t.output;
 }
 
+TEST(GraspModelCli, DropFeatureTrainsOnTheOthersAndEvalWritesPredictions) {
+  const fs::path dir = test_dir();
+  write_synthetic(dir / "data", 0, 8, 10, 14);
+  const std::string model = (dir / "m.json").string();
+  const test::CommandResult t =
+      test::run_cli("--json grasp-model train --data " + (dir / "data").string() + " --out " +
+                    model + " --rounds 20 --drop-feature f4");
+  ASSERT_EQ(t.exit_code, 0) << t.output;
+  EXPECT_EQ(GraspQualityModel::load(model).feature_names(),
+            (std::vector<std::string>{"f0", "f1", "f2", "f3", "f5"}));
+  // The data has one feature more than the model: its columns are scored.
+  const test::CommandResult e =
+      test::run_cli("grasp-model eval --model " + model + " --data " + (dir / "data").string() +
+                    " --out " + (dir / "report").string());
+  ASSERT_EQ(e.exit_code, 0) << e.output;
+  const std::string csv = read_bytes(dir / "report" / "predictions.csv");
+  EXPECT_EQ(csv.rfind("scene,engine,candidate,object,kind,outcome,label,model,analytic\n", 0), 0u);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 80);
+
+  const test::CommandResult bad =
+      test::run_cli("grasp-model train --data " + (dir / "data").string() + " --out " + model +
+                    " --drop-feature no_such_feature");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.output.find("'no_such_feature'"), std::string::npos) << bad.output;
+  EXPECT_EQ(std::count(bad.output.begin(), bad.output.end(), '\n'), 1) << bad.output;
+}
+
+TEST(GraspDataCli, FeaturizeNamesTheMissingSceneFileOnOneLine) {
+  const fs::path dir = test_dir();
+  write_synthetic(dir / "data", 0, 2, 3, 15);
+  fs::create_directories(dir / "data" / "scenes");
+  write_text(dir / "spec.yaml", "name: t\nkinds: [packed]\nfirst_seed: 4100\nscenes: 2\n");
+  const test::CommandResult r =
+      test::run_cli("grasp-data featurize --spec " + (dir / "spec.yaml").string() + " --in " +
+                    (dir / "data").string() + " --out " + (dir / "out").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("packed-0.json"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+}
+
 // ---- paired labels of two engines (grasp-data agreement) ----
 
 // Rows of one engine in memory: (scene, candidate, label, outcome, object).

@@ -149,6 +149,7 @@ GraspFeaturizeSummary featurize_grasp_data(const GraspDataSpec& spec, const Obje
       block.clear();
     };
     for (std::size_t k = 0; k < labels.lines.size(); ++k) {
+      if (labels.lines[k].empty()) continue;  // the dataset format allows blank lines
       json line;
       try {
         line = json::parse(labels.lines[k]);
