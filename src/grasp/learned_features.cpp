@@ -134,27 +134,25 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
       int* col = &occupied_below_[(static_cast<std::size_t>(i) * n_ + j) * (n_ + 1)];
       for (int k = 0; k < n_; ++k) col[k + 1] = col[k] + (f.voxel_state(i, j, k) == kOccupied);
     }
-  // Summed-volume tables of the voxels that are not free: their count and index moments.
+  // Summed-volume tables of the voxels that are not free: their count and, for the mass
+  // features, their index moments (hidden space inside and below objects included). One pass.
   const std::size_t side = static_cast<std::size_t>(n_) + 1;
-  auto summed = [&](std::vector<int>* table, auto&& counts, auto&& value) {
-    table->assign(side * side * side, 0);
-    auto at = [&](std::size_t i, std::size_t j, std::size_t k) -> int& {
-      return (*table)[(i * side + j) * side + k];
-    };
-    for (int i = 1; i <= n_; ++i)
-      for (int j = 1; j <= n_; ++j)
-        for (int k = 1; k <= n_; ++k)
-          at(i, j, k) =
-              (counts(f.voxel_state(i - 1, j - 1, k - 1)) ? value(i - 1, j - 1, k - 1) : 0) +
-              at(i - 1, j, k) + at(i, j - 1, k) + at(i, j, k - 1) - at(i - 1, j - 1, k) -
-              at(i - 1, j, k - 1) - at(i, j - 1, k - 1) + at(i - 1, j - 1, k - 1);
-  };
-  const auto nonfree = [](std::uint8_t state) { return state != kFree; };
-  summed(&nonfree_sums_, nonfree, [](int, int, int) { return 1; });
-  // The mass features count the same voxels (hidden space inside and below objects included).
-  summed(&mass_i_sums_, nonfree, [](int i, int, int) { return i; });
-  summed(&mass_j_sums_, nonfree, [](int, int j, int) { return j; });
-  summed(&mass_k_sums_, nonfree, [](int, int, int k) { return k; });
+  std::vector<int>* tables[4] = {&nonfree_sums_, &mass_i_sums_, &mass_j_sums_, &mass_k_sums_};
+  for (std::vector<int>* t : tables) t->assign(side * side * side, 0);
+  for (int i = 1; i <= n_; ++i)
+    for (int j = 1; j <= n_; ++j)
+      for (int k = 1; k <= n_; ++k) {
+        const bool nonfree = f.voxel_state(i - 1, j - 1, k - 1) != kFree;
+        const int value[4] = {nonfree ? 1 : 0, nonfree ? i - 1 : 0, nonfree ? j - 1 : 0,
+                              nonfree ? k - 1 : 0};
+        const std::size_t x = (static_cast<std::size_t>(i) * side + j) * side + k;
+        const std::size_t di = side * side, dj = side;
+        for (int t = 0; t < 4; ++t) {
+          int* a = tables[t]->data();
+          a[x] = value[t] + a[x - di] + a[x - dj] + a[x - 1] - a[x - di - dj] - a[x - di - 1] -
+                 a[x - dj - 1] + a[x - di - dj - 1];
+        }
+      }
 }
 
 int FeatureEvaluator::box_sum(const std::vector<int>& table, const int* lo, const int* hi) const {
