@@ -313,13 +313,14 @@ TEST_F(GraspFeaturizeTest, MissingSceneFileAndExistingOutputAreNamed) {
 // An experiment folder as views_from reads it: scenes/ and one record per trial with the views.
 std::string write_trial_records(const std::string& dir, const std::string& scene_file,
                                 const std::vector<std::pair<std::string, std::uint64_t>>& trials,
-                                const std::vector<Pose>& views) {
+                                const std::vector<Pose>& views,
+                                const std::string& target = "025_mug") {
   fs::create_directories(dir + "/scenes");
   std::ofstream out(dir + "/t.jsonl");
   for (const auto& [scene, seed] : trials) {
     fs::copy_file(scene_file, dir + "/scenes/" + scene + ".json",
                   fs::copy_options::overwrite_existing);
-    nlohmann::json r = {{"scene", scene}, {"seed", seed}, {"target", {{"id", "025_mug"}}}};
+    nlohmann::json r = {{"scene", scene}, {"seed", seed}, {"target", {{"id", target}}}};
     for (const Pose& T : views) {
       const Eigen::Vector4d q = quat_xyzw(T);
       r["view_records"].push_back(
@@ -368,6 +369,32 @@ TEST_F(GraspFeaturizeTest, ViewsFromLabelsEachTrialsSceneOnItsViews) {
   const std::string again = out_dir("views_from_featurized");
   experiment::featurize_grasp_data(spec, *catalog_, o.out_dir, again);
   EXPECT_EQ(slurp(again + "/v-ode.jsonl"), slurp(summary.output));
+}
+
+TEST_F(GraspFeaturizeTest, TargetOnlyLabelsTheGraspsMeantForTheTrialsTarget) {
+  const std::string scene = generated() + "/scenes/packed-4100.json";
+  const auto objects = nlohmann::json::parse(slurp(scene)).at("objects");
+  ASSERT_GE(objects.size(), 2u);
+  const std::string target = objects[1].at("id").get<std::string>();
+  const std::string trials = write_trial_records(out_dir("trials_target"), scene,
+                                                 {{"packed-7003", 7003}}, two_views(), target);
+  const experiment::GraspDataSpec spec = experiment::parse_grasp_data_spec(
+      "name: v\nviews_from: " + trials + "\ntarget_only: true\ngrasps_per_scene: 3\n",
+      "target spec", test::data_dir());
+  experiment::GraspDataOptions o;
+  o.out_dir = out_dir("target_only");
+  const auto summary = experiment::generate_grasp_data(spec, *catalog_, *model_, o);
+  ASSERT_GT(summary.labels, 0u);
+  std::ifstream in(summary.output);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j.at("object"), target);
+    EXPECT_EQ(j.at("trial_target"), target);
+  }
+  EXPECT_THROW(experiment::parse_grasp_data_spec("name: v\ntarget_only: true\n", "no views",
+                                                 test::data_dir()),
+               ConfigError);
 }
 
 TEST_F(GraspFeaturizeTest, ViewsFromRefusesGeneratorFieldsEvaluationSeedsAndRepeats) {

@@ -240,13 +240,20 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
 
   Rng pick = make_rng(seed, "grasp-data-grasps");
   const std::size_t want = static_cast<std::size_t>(spec.grasps_per_scene);
+  // The candidates the draw is among: all, or (target_only) those meant for the trial's target.
+  std::vector<std::size_t> pool;
+  for (std::size_t i = 0; i < candidates.size(); ++i)
+    if (!spec.target_only ||
+        scene.objects[static_cast<std::size_t>(intended_object(candidates[i].grasp).first)].id ==
+            recorded->target)
+      pool.push_back(i);
   std::vector<std::size_t> chosen;
   std::vector<double> selection_q;
   if (!selector) {
     // Half of the grasps among the analytic detector's accepted lines (rare, and the ones a trial
     // executes today), half among the others; each half a seeded uniform draw.
     std::vector<std::size_t> accepted, others;
-    for (std::size_t i = 0; i < candidates.size(); ++i)
+    for (std::size_t i : pool)
       (candidates[i].analytic_quality > 0.0 ? accepted : others).push_back(i);
     auto draw = [&pick](std::vector<std::size_t>* pool, std::size_t n) {
       std::vector<std::size_t> out;
@@ -264,12 +271,16 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
       for (std::size_t i : draw(&accepted, want - chosen.size())) chosen.push_back(i);
   } else {
     selection_q = grasp::predict_candidate_quality(*selector, candidates);
-    std::vector<int> object_of(candidates.size(), -1);
-    for (std::size_t i = 0; i < candidates.size(); ++i)
-      if (selection_q[i] >= spec.selection_min_quality)
-        object_of[i] = intended_object(candidates[i].grasp).first;
-    chosen = choose_grasps_per_object(selection_q, object_of, spec.selection_min_quality,
-                                      scene.objects.size(), want, &pick);
+    std::vector<double> q;
+    std::vector<int> object_of(pool.size(), -1);
+    for (std::size_t p = 0; p < pool.size(); ++p) {
+      q.push_back(selection_q[pool[p]]);
+      if (q.back() >= spec.selection_min_quality)
+        object_of[p] = intended_object(candidates[pool[p]].grasp).first;
+    }
+    for (std::size_t p : choose_grasps_per_object(q, object_of, spec.selection_min_quality,
+                                                  scene.objects.size(), want, &pick))
+      chosen.push_back(pool[p]);
   }
   std::sort(chosen.begin(), chosen.end());
 
@@ -406,13 +417,13 @@ GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::str
   static const std::set<std::string> known = {
       "name",        "kinds",         "first_seed",       "scenes",
       "views",       "elevation_deg", "grasps_per_scene", "overrides",
-      "description", "selection",     "views_from"};
+      "description", "selection",     "views_from",       "target_only"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     if (!known.count(key))
       throw ConfigError(source + ": unknown field '" + key +
                         "' (expected name, kinds, first_seed, scenes, views, elevation_deg, "
-                        "grasps_per_scene, selection, views_from, overrides)");
+                        "grasps_per_scene, selection, views_from, target_only, overrides)");
   }
   if (root["views_from"])
     for (const char* key : {"kinds", "first_seed", "scenes", "views", "elevation_deg"})
@@ -471,6 +482,13 @@ GraspDataSpec parse_grasp_data_spec(const std::string& yaml_text, const std::str
     if (!(s.selection_min_quality >= 0.0 && s.selection_min_quality <= 1.0))
       throw ConfigError(source + ": selection.min_quality must lie in [0, 1] (value " +
                         std::to_string(s.selection_min_quality) + ")");
+  }
+  if (root["target_only"]) {
+    s.target_only = read<bool>(root["target_only"], "target_only", source);
+    if (s.target_only && !root["views_from"])
+      throw ConfigError(source +
+                        ": target_only needs views_from (the trial records name the "
+                        "targets)");
   }
   if (root["views_from"]) {
     fs::path dir = read<std::string>(root["views_from"], "views_from", source);

@@ -59,7 +59,10 @@ struct GraspDataSpec {
   /// views). kinds, first_seed, scenes, views and elevation_deg do not apply.
   std::string views_from;
   std::vector<RecordedViews> recorded;  ///< read from views_from when the spec is loaded
-  Config base;                          ///< data/configs/paper.yaml with the spec's overrides
+  /// With views_from: draw only among the candidates meant for the trial's target (the object
+  /// nearest to both contacts is the target): what the trial could have executed.
+  bool target_only = false;
+  Config base;  ///< data/configs/paper.yaml with the spec's overrides
   std::vector<std::pair<std::string, std::string>> overrides;
 };
 
