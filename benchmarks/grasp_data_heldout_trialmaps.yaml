@@ -1,7 +1,7 @@
 # Labels on the maps trials see (docs/GRASPING.md, "Labels on the maps trials see"): each scene is
 # a semantic-policy trial of benchmarks/trials_heldout_pile.yaml (held-out pile seeds 5300-5399, >= 70 % of the
 # target occluded at the start), fused from the views that trial took (its record's camera_true
-# poses). Per object the grasps data/models/grasp_quality_ode.json (sha256 80af5a41..., the
+# poses). Per object the grasps data/models/grasp_quality_ode_19k.json (sha256 80af5a41..., the
 # model that ran the trials) chooses, then seeded draws among its candidates >= tau_q = 0.7,
 # uniform draws filling up.
 #
@@ -10,4 +10,4 @@
 name: heldout_trialmaps
 views_from: ../trials/trials_heldout_pile
 grasps_per_scene: 24
-selection: {model: ../data/models/grasp_quality_ode.json, min_quality: 0.7}
+selection: {model: ../data/models/grasp_quality_ode_19k.json, min_quality: 0.7}

@@ -1,7 +1,7 @@
 # The grasps a trial could have executed (docs/GRASPING.md, "Labels on the maps trials see"): on
 # each trial map of benchmarks/trials_train_pile.yaml (training pile seeds 2800-2999), only candidates meant for the
 # trial's target (the object nearest to both contacts), the best-scored by
-# data/models/grasp_quality_ode.json (sha256 80af5a41..., the model that ran the trials) first,
+# data/models/grasp_quality_ode_19k.json (sha256 80af5a41..., the model that ran the trials) first,
 # then seeded draws among those >= tau_q = 0.7, then among the rest: also the target grasps the
 # model rejects, which the trial never tried.
 #
@@ -11,4 +11,4 @@ name: trialmaps_pile_target
 views_from: ../trials/trials_train_pile
 target_only: true
 grasps_per_scene: 24
-selection: {model: ../data/models/grasp_quality_ode.json, min_quality: 0.7}
+selection: {model: ../data/models/grasp_quality_ode_19k.json, min_quality: 0.7}

@@ -7,6 +7,9 @@ experiment: trials_heldout_pile
 description: semantic trials on pile scenes 5300-5399 (views for grasp data)
 base_config: ../data/configs/paper.yaml
 backend: ode
+# The model that ran these trials (the shipped one until 2026-12-25); run from the repository root.
+overrides:
+  grasp.quality_model: data/models/grasp_quality_ode_19k.json
 policies: [semantic]
 scenes:
   generate:

@@ -310,6 +310,14 @@ TEST_F(GraspFeaturizeTest, MissingSceneFileAndExistingOutputAreNamed) {
                InputError);  // it holds a dataset.json
 }
 
+std::vector<nlohmann::json> label_lines(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
 // An experiment folder as views_from reads it: scenes/ and one record per trial with the views.
 std::string write_trial_records(const std::string& dir, const std::string& scene_file,
                                 const std::vector<std::pair<std::string, std::uint64_t>>& trials,
@@ -350,10 +358,7 @@ TEST_F(GraspFeaturizeTest, ViewsFromLabelsEachTrialsSceneOnItsViews) {
   o.out_dir = out_dir("views_from");
   const auto summary = experiment::generate_grasp_data(spec, *catalog_, *model_, o);
   EXPECT_EQ(summary.labels, 2u);
-  std::ifstream in(summary.output);
-  std::string line;
-  while (std::getline(in, line)) {
-    const auto j = nlohmann::json::parse(line);
+  for (const nlohmann::json& j : label_lines(summary.output)) {
     EXPECT_EQ(j.at("scene"), "packed-7000");
     EXPECT_EQ(j.at("scene_seed"), 7000);
     EXPECT_EQ(j.at("kind"), "packed");
@@ -385,10 +390,7 @@ TEST_F(GraspFeaturizeTest, TargetOnlyLabelsTheGraspsMeantForTheTrialsTarget) {
   o.out_dir = out_dir("target_only");
   const auto summary = experiment::generate_grasp_data(spec, *catalog_, *model_, o);
   ASSERT_GT(summary.labels, 0u);
-  std::ifstream in(summary.output);
-  std::string line;
-  while (std::getline(in, line)) {
-    const auto j = nlohmann::json::parse(line);
+  for (const nlohmann::json& j : label_lines(summary.output)) {
     EXPECT_EQ(j.at("object"), target);
     EXPECT_EQ(j.at("trial_target"), target);
   }
