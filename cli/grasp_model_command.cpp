@@ -58,19 +58,16 @@ void run_train(const TrainCommandOptions& o, const GlobalOptions& g) {
 
 void run_eval(const EvalCommandOptions& o, const GlobalOptions& g) {
   const grasp::GraspQualityModel model = grasp::GraspQualityModel::load(o.model);
-  const grasp::GraspDataset data = grasp::filter_by_kind(
+  const grasp::GraspDataset all = grasp::filter_by_kind(
       grasp::filter_by_engine(grasp::load_grasp_datasets(o.data), o.engine), o.kind);
-  const std::vector<std::size_t> columns =
-      grasp::model_feature_columns(model, data.feature_names, o.data[0] + "/dataset.json");
+  // The model's columns of the data, in the model's order.
+  const grasp::GraspDataset data = grasp::select_feature_columns(
+      all, grasp::model_feature_columns(model, all.feature_names, o.data[0] + "/dataset.json"));
   if (data.rows() == 0)
     throw InputError(o.data[0] + ": no rows" +
                      (o.engine.empty() ? std::string() : " labelled by engine '" + o.engine + "'") +
                      (o.kind.empty() ? std::string() : " of scene kind '" + o.kind + "'"));
-  std::vector<float> rows;  // the model's columns of the data, in the model's order
-  rows.reserve(data.rows() * columns.size());
-  for (std::size_t r = 0; r < data.rows(); ++r)
-    for (std::size_t k : columns) rows.push_back(data.features[r * data.num_features() + k]);
-  const std::vector<double> predicted = model.predict_batch(rows, data.rows());
+  const std::vector<double> predicted = model.predict_batch(data.features, data.rows());
   const std::vector<grasp::ScorerMetrics> scorers = {
       grasp::evaluate_scorer("model", predicted, data),
       grasp::evaluate_scorer("analytic", data.analytic_quality, data)};

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -19,6 +20,7 @@
 #include "nbvgrasp/core/object_catalog.hpp"
 #include "nbvgrasp/core/rng.hpp"
 #include "nbvgrasp/eval/ground_truth.hpp"
+#include "nbvgrasp/grasp/grasp_dataset.hpp"
 #include "nbvgrasp/grasp/grasp_quality_model.hpp"
 #include "nbvgrasp/grasp/learned_detector.hpp"
 #include "nbvgrasp/perception/tsdf_volume.hpp"
@@ -42,6 +44,18 @@ json pose_array(const Pose& T) {
   const Eigen::Vector4d q = quat_xyzw(T);
   const Eigen::Vector3d p = T.translation();
   return json::array({p.x(), p.y(), p.z(), q[0], q[1], q[2], q[3]});
+}
+
+json views_array(const std::vector<Pose>& views) {
+  json out = json::array();
+  for (const Pose& T : views) out.push_back(pose_array(T));
+  return out;
+}
+
+json dataset_manifest() {
+  return {{"format", grasp::kGraspDatasetFormat},
+          {"version", grasp::kGraspDatasetVersion},
+          {"feature_names", grasp::grasp_feature_names()}};
 }
 
 perception::TsdfVolume fuse_label_views(const sim::Scene& scene, const ObjectCatalog& catalog,
@@ -92,8 +106,6 @@ grasp::LearnedDetectorOptions label_detector_options(const Config& config) {
 namespace {
 
 using detail::pose_array;
-
-constexpr int kFormatVersion = 1;
 
 std::string scene_name(const GraspDataSpec& spec, int i) {
   if (!spec.recorded.empty()) return spec.recorded[static_cast<std::size_t>(i)].scene;
@@ -222,20 +234,26 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
   std::vector<std::unique_ptr<eval::MeshQuery>> meshes;
   for (const sim::SceneObject& o : scene.objects)
     meshes.push_back(std::make_unique<eval::MeshQuery>(catalog.collision_mesh(o.id)));
-  auto intended_object = [&](const grasp::Grasp& g) {
-    int best = -1;
-    double best_d = 1e300;
-    const auto contacts = g.contacts();
-    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
-      const Pose inv = scene.objects[k].T_world_object.inverse();
-      const double d =
-          meshes[k]->distance(inv * contacts[0]) + meshes[k]->distance(inv * contacts[1]);
-      if (d < best_d) {
-        best_d = d;
-        best = static_cast<int>(k);
+  // Candidate i's (object index, summed contact distance), computed once: the target filter, the
+  // selection and the label line each ask for it.
+  std::vector<std::optional<std::pair<int, double>>> intended(candidates.size());
+  auto intended_object = [&](std::size_t i) {
+    if (!intended[i]) {
+      int best = -1;
+      double best_d = 1e300;
+      const auto contacts = candidates[i].grasp.contacts();
+      for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+        const Pose inv = scene.objects[k].T_world_object.inverse();
+        const double d =
+            meshes[k]->distance(inv * contacts[0]) + meshes[k]->distance(inv * contacts[1]);
+        if (d < best_d) {
+          best_d = d;
+          best = static_cast<int>(k);
+        }
       }
+      intended[i] = std::make_pair(best, best_d);
     }
-    return std::make_pair(best, best_d);
+    return *intended[i];
   };
 
   Rng pick = make_rng(seed, "grasp-data-grasps");
@@ -244,8 +262,7 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
   std::vector<std::size_t> pool;
   for (std::size_t i = 0; i < candidates.size(); ++i)
     if (!spec.target_only ||
-        scene.objects[static_cast<std::size_t>(intended_object(candidates[i].grasp).first)].id ==
-            recorded->target)
+        scene.objects[static_cast<std::size_t>(intended_object(i).first)].id == recorded->target)
       pool.push_back(i);
   std::vector<std::size_t> chosen;
   std::vector<double> selection_q;
@@ -275,8 +292,7 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
     std::vector<int> object_of(pool.size(), -1);
     for (std::size_t p = 0; p < pool.size(); ++p) {
       q.push_back(selection_q[pool[p]]);
-      if (q.back() >= spec.selection_min_quality)
-        object_of[p] = intended_object(candidates[pool[p]].grasp).first;
+      if (q.back() >= spec.selection_min_quality) object_of[p] = intended_object(pool[p]).first;
     }
     for (std::size_t p : choose_grasps_per_object(q, object_of, spec.selection_min_quality,
                                                   scene.objects.size(), want, &pick))
@@ -284,14 +300,13 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
   }
   std::sort(chosen.begin(), chosen.end());
 
-  json views_json = json::array();
-  for (const Pose& T : views) views_json.push_back(pose_array(T));
+  const json views_json = detail::views_array(views);
   SceneLabels out;
   std::string& text = out.text;
   for (std::size_t n = 0; n < chosen.size(); ++n) {
     const std::size_t ci = chosen[n];
     const grasp::GraspCandidate& c = candidates[ci];
-    const auto [target, distance] = intended_object(c.grasp);
+    const auto [target, distance] = intended_object(ci);
     const auto t0 = std::chrono::steady_clock::now();
     const sim::GraspOutcome outcome = execute_grasp_from_pregrasp(scene, catalog, robot, config,
                                                                   options.backend, c.grasp, target);
@@ -534,9 +549,7 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
   GraspDataSummary summary;
   // The manifest: the features must match those already written.
   const std::string manifest_path = options.out_dir + "/dataset.json";
-  json manifest = {{"format", "nbvgrasp-grasp-data"},
-                   {"version", kFormatVersion},
-                   {"feature_names", grasp::grasp_feature_names()}};
+  const json manifest = detail::dataset_manifest();
   if (fs::exists(manifest_path)) {
     std::ifstream in(manifest_path);
     json old;
@@ -545,7 +558,7 @@ GraspDataSummary generate_grasp_data(const GraspDataSpec& spec, const ObjectCata
     } catch (const json::exception& e) {
       throw InputError(manifest_path + ": not valid JSON (" + e.what() + ")");
     }
-    if (old.value("feature_names", json()) != manifest["feature_names"])
+    if (old.value("feature_names", json()) != manifest.at("feature_names"))
       throw InputError(manifest_path +
                        ": its feature_names differ from this build's; write to a new directory");
   } else {

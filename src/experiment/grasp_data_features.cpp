@@ -13,6 +13,7 @@
 #include "grasp_data_internal.hpp"
 #include "nbvgrasp/core/errors.hpp"
 #include "nbvgrasp/experiment/grasp_data.hpp"
+#include "nbvgrasp/grasp/grasp_dataset.hpp"
 #include "nbvgrasp/grasp/grasp_features.hpp"
 #include "nbvgrasp/grasp/learned_detector.hpp"
 #include "nbvgrasp/records/results_file.hpp"
@@ -24,16 +25,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-json read_json_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot be read");
-  try {
-    return json::parse(in);
-  } catch (const json::exception& e) {
-    throw InputError(path + ": not valid JSON (" + e.what() + ")");
-  }
-}
 
 // One scene's consecutive lines of a label file: the map fused again, the candidates found again.
 void featurize_block(const GraspDataSpec& spec, const ObjectCatalog& catalog,
@@ -49,9 +40,7 @@ void featurize_block(const GraspDataSpec& spec, const ObjectCatalog& catalog,
   // same spec gives the same ones.
   const std::vector<Pose> views =
       detail::label_views(spec, name, head.at("scene_seed").get<std::uint64_t>());
-  json views_json = json::array();
-  for (const Pose& T : views) views_json.push_back(detail::pose_array(T));
-  if (views_json != head.at("views"))
+  if (detail::views_array(views) != head.at("views"))
     throw InputError(file + ":" + std::to_string(first_line) + ": the views of scene " + name +
                      " are not those of the spec " + spec.source +
                      " (featurize with the spec the data was generated from)");
@@ -103,16 +92,7 @@ GraspFeaturizeSummary featurize_grasp_data(const GraspDataSpec& spec, const Obje
   if (fs::exists(out_dir) && fs::equivalent(in_dir, out_dir))
     throw InputError("grasp-data featurize: write to a new directory, not into " + in_dir);
   const auto t0 = std::chrono::steady_clock::now();
-  const json manifest = read_json_file(in_dir + "/dataset.json");
-  if (manifest.value("format", "") != "nbvgrasp-grasp-data")
-    throw InputError(in_dir + "/dataset.json: not a grasp dataset (format '" +
-                     manifest.value("format", "") + "', expected nbvgrasp-grasp-data)");
-  std::vector<std::string> old_names;
-  try {
-    old_names = manifest.at("feature_names").get<std::vector<std::string>>();
-  } catch (const json::exception&) {
-    throw InputError(in_dir + "/dataset.json: field 'feature_names' must be an array of strings");
-  }
+  const std::vector<std::string> old_names = grasp::read_grasp_dataset_feature_names(in_dir);
   std::vector<std::string> files;
   for (const auto& e : fs::directory_iterator(in_dir))
     if (e.path().extension() == ".jsonl") files.push_back(e.path().filename().string());
@@ -148,15 +128,10 @@ GraspFeaturizeSummary featurize_grasp_data(const GraspDataSpec& spec, const Obje
       ++summary.scenes;
       block.clear();
     };
+    // read_results_file keeps only the valid JSON lines (blank ones skipped; an invalid one is an
+    // error naming its line), so the numbers below count records.
     for (std::size_t k = 0; k < labels.lines.size(); ++k) {
-      if (labels.lines[k].empty()) continue;  // the dataset format allows blank lines
-      json line;
-      try {
-        line = json::parse(labels.lines[k]);
-      } catch (const json::exception& e) {
-        throw InputError(in_file + ":" + std::to_string(k + 1) + ": not valid JSON (" + e.what() +
-                         ")");
-      }
+      json line = json::parse(labels.lines[k]);
       if (!block.empty() && line.value("scene", "") != block.front().value("scene", "")) flush();
       if (block.empty()) block_first = k + 1;
       block.push_back(std::move(line));
@@ -167,10 +142,8 @@ GraspFeaturizeSummary featurize_grasp_data(const GraspDataSpec& spec, const Obje
     fs::rename(tmp, out_file);
     summary.outputs.push_back(out_file);
   }
-  json next = manifest;
-  next["feature_names"] = grasp::grasp_feature_names();
   std::ofstream m(out_dir + "/dataset.json");
-  m << next.dump(2) << "\n";
+  m << detail::dataset_manifest().dump(2) << "\n";
   summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }

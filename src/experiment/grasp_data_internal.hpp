@@ -25,6 +25,12 @@ namespace nbvgrasp::experiment::detail {
 /// A pose as the label lines write it: [x, y, z, qx, qy, qz, qw].
 nlohmann::json pose_array(const Pose& T);
 
+/// Poses as the label lines' "views" field writes them.
+nlohmann::json views_array(const std::vector<Pose>& views);
+
+/// The dataset.json the generator writes: format, version and this build's feature names.
+nlohmann::json dataset_manifest();
+
 /// The views a scene's labels fuse: the trial's (spec.views_from) or random views on the
 /// hemisphere seeded by the scene.
 std::vector<Pose> label_views(const GraspDataSpec& spec, const std::string& scene,

@@ -50,7 +50,9 @@ std::string optional_string_field(const Json& j, const char* name, const std::st
   return it->get<std::string>();
 }
 
-std::vector<std::string> read_feature_names(const std::string& dir) {
+}  // namespace
+
+std::vector<std::string> read_grasp_dataset_feature_names(const std::string& dir) {
   const std::string path = (fs::path(dir) / "dataset.json").string();
   if (!fs::is_directory(dir))
     throw InputError(dir +
@@ -84,6 +86,8 @@ std::vector<std::string> read_feature_names(const std::string& dir) {
   }
   return out;
 }
+
+namespace {
 
 void read_label_file(const std::string& path, GraspDataset& data) {
   std::ifstream in(path, std::ios::binary);
@@ -168,7 +172,7 @@ void GraspDataset::append_row(const GraspDataset& other, std::size_t i) {
 
 GraspDataset load_grasp_dataset(const std::string& dir) {
   GraspDataset data;
-  data.feature_names = read_feature_names(dir);
+  data.feature_names = read_grasp_dataset_feature_names(dir);
   std::vector<std::string> files;
   for (const fs::directory_entry& e : fs::directory_iterator(dir))
     if (e.is_regular_file() && e.path().extension() == ".jsonl") files.push_back(e.path().string());
@@ -215,6 +219,19 @@ GraspDataset filter_by_kind(const GraspDataset& data, const std::string& kind) {
   return filter_rows(data, [&](std::size_t i) { return data.kinds[i] == kind; });
 }
 
+GraspDataset select_feature_columns(const GraspDataset& data,
+                                    const std::vector<std::size_t>& columns) {
+  GraspDataset out = data;
+  out.feature_names.clear();
+  out.features.clear();
+  for (std::size_t k : columns) out.feature_names.push_back(data.feature_names.at(k));
+  out.features.reserve(data.rows() * columns.size());
+  for (std::size_t r = 0; r < data.rows(); ++r)
+    for (std::size_t k : columns)
+      out.features.push_back(data.features[r * data.num_features() + k]);
+  return out;
+}
+
 GraspDataset drop_features(const GraspDataset& data, const std::vector<std::string>& names) {
   std::vector<bool> drop(data.num_features(), false);
   for (const std::string& name : names) {
@@ -225,16 +242,10 @@ GraspDataset drop_features(const GraspDataset& data, const std::vector<std::stri
     drop[static_cast<std::size_t>(it - data.feature_names.begin())] = true;
   }
   if (names.empty()) return data;
-  GraspDataset out = data;
-  out.feature_names.clear();
-  out.features.clear();
+  std::vector<std::size_t> kept;
   for (std::size_t k = 0; k < data.num_features(); ++k)
-    if (!drop[k]) out.feature_names.push_back(data.feature_names[k]);
-  out.features.reserve(data.rows() * out.num_features());
-  for (std::size_t r = 0; r < data.rows(); ++r)
-    for (std::size_t k = 0; k < data.num_features(); ++k)
-      if (!drop[k]) out.features.push_back(data.features[r * data.num_features() + k]);
-  return out;
+    if (!drop[k]) kept.push_back(k);
+  return select_feature_columns(data, kept);
 }
 
 }  // namespace nbvgrasp::grasp

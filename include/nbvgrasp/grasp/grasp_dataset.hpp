@@ -53,6 +53,15 @@ GraspDataset filter_by_engine(const GraspDataset& data, const std::string& engin
 /// The rows of scenes of `kind` ("packed", "pile"); an empty kind keeps every row.
 GraspDataset filter_by_kind(const GraspDataset& data, const std::string& kind);
 
+/// Reads and checks dir/dataset.json (format, version, feature names) as load_grasp_dataset does
+/// and returns its feature names; InputError naming the file and field otherwise.
+std::vector<std::string> read_grasp_dataset_feature_names(const std::string& dir);
+
+/// The dataset with only the feature columns `columns` (indices into data.feature_names), in that
+/// order; the rows and their other fields unchanged.
+GraspDataset select_feature_columns(const GraspDataset& data,
+                                    const std::vector<std::size_t>& columns);
+
 /// The dataset without the features named in `names` (the others keep their order): trains a
 /// model on a subset, as an ablation or to retrain a model of an older build that computed fewer.
 /// Throws InputError naming a feature the dataset does not have.
