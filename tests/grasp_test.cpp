@@ -550,18 +550,96 @@ TEST(LearnedDetector, CandidatesTurnTheCameraAwayFromATallNeighbour) {
   EXPECT_GE(beside.size() * 10, alone.size() * 7);
 }
 
+float learned_feature(const GraspCandidate& c, const std::string& name) {
+  const auto& names = grasp_feature_names();
+  const auto it = std::find(names.begin(), names.end(), name);
+  EXPECT_NE(it, names.end()) << name;
+  return c.features[static_cast<std::size_t>(it - names.begin())];
+}
+
+// The body gap: a top grasp of a 5 cm cube with its TCP at 3 cm has the palm's face at 6.74 cm
+// (TCP + 3.74 cm), about 2 cm above the cube's top voxels; a neighbour under the palm's end whose
+// top is at 6.2 cm leaves about half a centimetre and lies in the 1 cm shell around the palm's
+// sweep, where the cube alone puts nothing. A tall neighbour just beyond the palm's end is in the
+// shell too and does not change the gap.
+TEST(LearnedDetector, BodyGapAndShellSeeNeighboursNearThePalm) {
+  const Aabb cube = box_on_table(0.5, 0.0, Vector3d(0.05, 0.05, 0.05));
+  const Aabb low = box_on_table(0.5, 0.075, Vector3d(0.04, 0.03, 0.062));
+  const Aabb tall = box_on_table(0.5, 0.125, Vector3d(0.04, 0.04, 0.15));
+  LearnedDetectorOptions o;
+  o.check_descent = false;
+  const Pose pose = top_down_pose(Vector3d(0.5, 0.0, 0.03), Vector3d::UnitY());
+  const auto candidate = [&](const std::vector<Aabb>& boxes) {
+    CertainRejection r = CertainRejection::kNone;
+    const GraspCandidate c =
+        evaluate_learned_candidate(integrate(BoxScene{boxes}, top_views()), pose, o, &r);
+    EXPECT_EQ(r, CertainRejection::kNone);
+    return c;
+  };
+  const GraspCandidate alone = candidate({cube});
+  const GraspCandidate beside_low = candidate({cube, low});
+  const GraspCandidate beside_tall = candidate({cube, tall});
+  const double face = 0.03 + 0.0374;
+  EXPECT_NEAR(learned_feature(alone, "palm_gap_occupied"), face - 0.05, 1.5 * voxel());
+  EXPECT_NEAR(learned_feature(beside_low, "palm_gap_occupied"), face - 0.062, voxel());
+  EXPECT_LT(learned_feature(beside_low, "palm_gap_occupied"),
+            learned_feature(alone, "palm_gap_occupied") - voxel());
+  EXPECT_LE(learned_feature(alone, "palm_gap_nonfree"),
+            learned_feature(alone, "palm_gap_occupied"));
+  EXPECT_EQ(learned_feature(alone, "body_shell_occupied"), 0.0f);
+  EXPECT_GT(learned_feature(beside_low, "body_shell_occupied"), 0.0f);
+  EXPECT_GT(learned_feature(beside_tall, "body_shell_occupied"), 0.0f);
+  EXPECT_EQ(learned_feature(beside_tall, "palm_gap_occupied"),
+            learned_feature(alone, "palm_gap_occupied"));
+}
+
+// The finger gaps: a top grasp across a box's width w opens the fingers to 8 cm, so their inner
+// faces stand (8 cm - w) / 2 from its sides; a wider box leaves less, a box narrower than 4 cm
+// leaves more than the 2 cm the gap is looked for.
+TEST(LearnedDetector, FingerGapIsTheOpenFingersClearanceFromTheBoxSides) {
+  LearnedDetectorOptions o;
+  o.check_descent = false;
+  const auto gap = [&](double w) {
+    CertainRejection r = CertainRejection::kNone;
+    const GraspCandidate c = evaluate_learned_candidate(
+        integrate(BoxScene{{box_on_table(0.5, 0.0, Vector3d(0.05, w, 0.05))}}, top_views()),
+        top_down_pose(Vector3d(0.5, 0.0, 0.03), Vector3d::UnitY()), o, &r);
+    EXPECT_EQ(r, CertainRejection::kNone) << w;
+    return learned_feature(c, "finger_gap_occupied");
+  };
+  EXPECT_NEAR(gap(0.05), 0.015, voxel());
+  EXPECT_NEAR(gap(0.06), 0.010, voxel());
+  EXPECT_LT(gap(0.06), gap(0.05));
+  EXPECT_EQ(gap(0.03), 0.02f);
+}
+
+// The learned detector computes only the feature groups its model reads: a model of the first 28
+// features scores each detected grasp as it scores that candidate with every feature computed.
+TEST(LearnedDetector, SkippedFeatureGroupsDoNotChangeTheModelsScores) {
+  const auto model = std::make_shared<const GraspQualityModel>(
+      GraspQualityModel::load(default_data_dir() + "/models/grasp_quality_ode_uniform.json"));
+  LearnedDetectorOptions o;
+  LearnedDetector det(o, model);
+  const std::vector<GraspCandidate> all = det.candidates(cube_map(), false);
+  const std::vector<double> q = predict_candidate_quality(*model, all);
+  const std::vector<Grasp> detected = det.detect(cube_map());
+  ASSERT_FALSE(detected.empty());
+  for (const Grasp& g : detected) {
+    const auto it = std::find_if(all.begin(), all.end(), [&](const GraspCandidate& c) {
+      return c.grasp.pose.matrix() == g.pose.matrix() && c.grasp.width == g.width;
+    });
+    ASSERT_NE(it, all.end());
+    EXPECT_EQ(g.quality, q[static_cast<std::size_t>(it - all.begin())]);
+  }
+}
+
 // The mass features: a 20 cm bar grasped across its middle has the material's centroid on the
 // closing line (no lever arm for gravity); grasped 7 cm from its middle, the centroid of the bar
 // within 10 cm lies about 3.5 cm inward, horizontally, and more material is near the middle.
 TEST(LearnedDetector, MassFeaturesGiveTheLeverArmOfABarGraspedOffCentre) {
   const perception::TsdfVolume bar =
       integrate(BoxScene{{box_on_table(0.5, 0.0, Vector3d(0.2, 0.04, 0.04))}}, top_views());
-  const auto feature = [](const GraspCandidate& c, const std::string& name) {
-    const auto& names = grasp_feature_names();
-    const auto it = std::find(names.begin(), names.end(), name);
-    EXPECT_NE(it, names.end()) << name;
-    return c.features[static_cast<std::size_t>(it - names.begin())];
-  };
+  const auto& feature = learned_feature;
   LearnedDetectorOptions o;
   o.check_descent = false;
   CertainRejection r_mid = CertainRejection::kNone, r_end = CertainRejection::kNone;
@@ -602,7 +680,8 @@ TEST(LearnedDetector, ModelOnASubsetOfTheFeaturesScoresTheirColumns) {
     for (std::size_t k : columns) row.push_back(candidates[i].features[k]);
     EXPECT_EQ(q[i], std::clamp(model->predict(row), 0.0, 1.0));
   }
-  std::vector<std::string> fewer(grasp_feature_names().begin(), grasp_feature_names().end() - 10);
+  // A build whose features end before the analytic factors (index 23) lacks some of the model's.
+  std::vector<std::string> fewer(grasp_feature_names().begin(), grasp_feature_names().begin() + 23);
   try {
     model_feature_columns(*model, fewer, "old.json");
     FAIL() << "no error";

@@ -32,8 +32,11 @@ std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
     throw InputError(
         "learned detector: no quality model loaded (grasp.quality_model; train one "
         "with `nbvgrasp grasp-model train`)");
-  // One field and lattice set for the candidates and the descent check.
-  const detail::FeatureEvaluator ev(options_, tsdf);
+  // One field and lattice set for the candidates and the descent check; only the feature groups
+  // the model reads (a model of an older build skips the newer, costlier ones).
+  const detail::FeatureEvaluator ev(options_, tsdf,
+                                    detail::feature_groups_of(model_feature_columns(
+                                        *model_, grasp_feature_names(), "learned detector")));
   std::vector<GraspCandidate> cands = candidates_on(ev, tsdf, false);
   const std::vector<double> q = predict_candidate_quality(*model_, cands);
   std::vector<Grasp> scored;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <limits>
 
 #include "nbvgrasp/core/errors.hpp"
 
@@ -34,7 +35,9 @@ const std::vector<std::string>& grasp_feature_names() {
       "finger_sweep_unknown",  // the fingers' closing sweep volume at the grasp
       "finger_sweep_occupied",
       "analytic_antipodal",  // the analytic detector's four factors, unclamped by its rules
-      "analytic_support", "analytic_observed", "analytic_width",
+      "analytic_support",
+      "analytic_observed",
+      "analytic_width",
       "gradient_norm",  // mean TSDF gradient at the contacts (map sharpness)
       // What the hand lifts beyond its pads: material or hidden space (not observed free) in
       // world-aligned cubes around the TCP, as a mass proxy, and the horizontal distance of its
@@ -44,6 +47,17 @@ const std::vector<std::string>& grasp_feature_names() {
       "mass_10cm",  // ... within 10 cm
       "arm_10cm",
       "rise_10cm",  // m of that centroid above the TCP (world z)
+      // How close the hand body (palm and camera) comes to what it might hit: the gap along the
+      // approach from the body's face at the grasp to the first occupied (not free) point in its
+      // footprint, and the occupied and unseen fractions of a 1 cm shell around the body's sweep.
+      "palm_gap_occupied",  // m, capped at 0.04
+      "palm_gap_nonfree",
+      "body_shell_occupied",
+      "body_shell_unknown",
+      // The open fingers' lateral clearance: from their inner faces over the approach (pregrasp
+      // to grasp) inward along the closing line to the first occupied (not free) point.
+      "finger_gap_occupied",  // m, capped at 0.02
+      "finger_gap_nonfree",
   };
   return names;
 }
@@ -83,13 +97,52 @@ namespace detail {
 
 namespace {
 
+constexpr double kShellMargin = 0.01;   // m around the hand body for the shell features
+constexpr double kMaxGap = 0.04;        // m: the body gaps are not looked for farther
+constexpr double kMaxFingerGap = 0.02;  // m: nor the finger gaps
+// The body's lattices (gap columns, shell) are this much coarser than the hand parts': the body
+// is large, and its features are computed for every candidate of every tick.
+constexpr double kCoarse = 2.0;
+
 float clip(double v, double lo, double hi) { return static_cast<float>(std::clamp(v, lo, hi)); }
 
 }  // namespace
 
+unsigned feature_groups_of(const std::vector<std::size_t>& columns) {
+  unsigned groups = kCoreFeatures;
+  for (std::size_t k : columns) groups |= feature_group(static_cast<int>(k));
+  return groups;
+}
+
+unsigned feature_group(int index) {
+  // By name, so that the groups follow grasp_feature_names() wherever entries are added.
+  static const std::vector<unsigned> groups = [] {
+    auto starts = [](const std::string& name, const char* prefix) {
+      return name.rfind(prefix, 0) == 0;
+    };
+    std::vector<unsigned> g;
+    for (const std::string& n : grasp_feature_names()) {
+      if (starts(n, "mass_") || starts(n, "arm_") || starts(n, "rise_"))
+        g.push_back(kMassFeatures);
+      else if (starts(n, "palm_gap_"))
+        g.push_back(kBodyGapFeatures);
+      else if (starts(n, "body_shell_"))
+        g.push_back(kBodyShellFeatures);
+      else if (starts(n, "finger_gap_"))
+        g.push_back(kFingerGapFeatures);
+      else
+        g.push_back(kCoreFeatures);
+    }
+    return g;
+  }();
+  assert(index >= 0 && index < static_cast<int>(groups.size()));
+  return groups[static_cast<std::size_t>(index)];
+}
+
 FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
-                                   const perception::TsdfVolume& tsdf)
+                                   const perception::TsdfVolume& tsdf, unsigned groups)
     : o_(options),
+      groups_(groups),
       analytic_(options.sampler, tsdf),
       h_(tsdf.grid().voxel_size()),
       n_(tsdf.grid().resolution()) {
@@ -126,6 +179,46 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
     for (int k = -1; k <= 1; ++k)
       normal_offsets_.emplace_back(0.6 * i * hand.pad_half_x,
                                    hand.pad_center_z + 0.6 * k * hand.pad_half_z);
+  // The body's footprint on its face (palm and camera, grasp frame x-y) and the shell around its
+  // sweep: the faces of each box inflated by kShellMargin sideways and in front, one lattice
+  // layer each (the back is where the descent came from).
+  std::vector<Aabb> body = {hand.palm};
+  if (hand.include_camera) body.push_back(hand.camera);
+  for (const Aabb& part : body) {
+    const LatticeBox b = lattice_box(part, kCoarse * spacing);
+    for (int i = 0; i < b.n[0]; ++i)
+      for (int j = 0; j < b.n[1]; ++j)
+        gap_columns_body_.emplace_back(b.min.x() + b.d.x() * i, b.min.y() + b.d.y() * j,
+                                       part.max.z());
+    const Aabb shell(part.min - Eigen::Vector3d(kShellMargin, kShellMargin, s.approach_sweep),
+                     part.max + Eigen::Vector3d::Constant(kShellMargin));
+    for (int axis = 0; axis < 3; ++axis)
+      for (int end = 0; end < 2; ++end) {
+        if (axis == 2 && end == 0) continue;
+        LatticeBox face = lattice_box(shell, kCoarse * spacing);
+        face.min[axis] = end == 0 ? shell.min[axis] : shell.max[axis];
+        face.d[axis] = 0.0;
+        face.n[axis] = 1;
+        body_shell_.push_back(face);
+      }
+  }
+  // Nearest the approach axis first: the grasp's own object is usually there, and the first
+  // short gap found bounds the march of the other columns (the result is the same in any order).
+  std::stable_sort(gap_columns_body_.begin(), gap_columns_body_.end(),
+                   [](const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+                     return p.head<2>().squaredNorm() < q.head<2>().squaredNorm();
+                   });
+  {
+    // The inner face of each finger at full opening, swept back over the approach.
+    const Aabb f = hand.finger(W, 1);
+    const LatticeBox b = lattice_box(
+        Aabb(Eigen::Vector3d(f.min.x(), f.min.y(), f.min.z() - s.approach_sweep), f.max), spacing);
+    for (int side = -1; side <= 1; side += 2)
+      for (int i = 0; i < b.n[0]; ++i)
+        for (int k = 0; k < b.n[2]; ++k)
+          gap_columns_fingers_.emplace_back(b.min.x() + b.d.x() * i, side * f.min.y(),
+                                            b.min.z() + b.d.z() * k);
+  }
   // Column prefix counts of occupied voxels for the descent check.
   const MapField& f = analytic_.field();
   occupied_below_.assign(static_cast<std::size_t>(n_) * n_ * (n_ + 1), 0);
@@ -138,7 +231,8 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
   // features, their index moments (hidden space inside and below objects included). One pass.
   const std::size_t side = static_cast<std::size_t>(n_) + 1;
   std::vector<int>* tables[4] = {&nonfree_sums_, &mass_i_sums_, &mass_j_sums_, &mass_k_sums_};
-  for (std::vector<int>* t : tables) t->assign(side * side * side, 0);
+  const int table_count = groups_ & kMassFeatures ? 4 : 1;
+  for (int t = 0; t < table_count; ++t) tables[t]->assign(side * side * side, 0);
   for (int i = 1; i <= n_; ++i)
     for (int j = 1; j <= n_; ++j)
       for (int k = 1; k <= n_; ++k) {
@@ -147,7 +241,7 @@ FeatureEvaluator::FeatureEvaluator(const LearnedDetectorOptions& options,
                               nonfree ? k - 1 : 0};
         const std::size_t x = (static_cast<std::size_t>(i) * side + j) * side + k;
         const std::size_t di = side * side, dj = side;
-        for (int t = 0; t < 4; ++t) {
+        for (int t = 0; t < table_count; ++t) {
           int* a = tables[t]->data();
           a[x] = value[t] + a[x - di] + a[x - dj] + a[x - 1] - a[x - di - dj] - a[x - di - 1] -
                  a[x - dj - 1] + a[x - di - dj - 1];
@@ -381,6 +475,17 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
   }
   Counts fingers;
   for (const LatticeBox& b : approach_fingers_) fingers.add(count_states(b, c, R, false));
+  Counts shell;
+  if (groups_ & kBodyShellFeatures)
+    for (const LatticeBox& b : body_shell_) shell.add(count_states(b, c, R, false));
+  double gap_occupied = kMaxGap, gap_nonfree = kMaxGap;
+  if (groups_ & kBodyGapFeatures)
+    first_along(gap_columns_body_, 2, 1.0, kMaxGap, c, R, &gap_occupied, &gap_nonfree);
+  double finger_occupied = kMaxFingerGap, finger_nonfree = kMaxFingerGap;
+  // Inward: -y for the +y finger, +y for the other (their columns' y has the finger's sign).
+  if (groups_ & kFingerGapFeatures)
+    first_along(gap_columns_fingers_, 1, -1.0, kMaxFingerGap, c, R, &finger_occupied,
+                &finger_nonfree);
   // Contact normals and tilts.
   double cos_n[2], tan2[2], grad = 0.0;
   for (int i = 0; i < 2; ++i) {
@@ -461,12 +566,26 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
     const Eigen::Vector3d r = m.centroid - c;
     return std::abs(r.y() * y.x() - r.x() * y.y());
   };
-  const Mass near5 = mass_near(c, 0.05), near10 = mass_near(c, 0.10);
-  v[i++] = clip(1000.0 * near5.volume, 0.0, 1.0);
-  v[i++] = clip(near5.volume > 0.0 ? arm(near5) : 0.0, 0.0, 0.1);
-  v[i++] = clip(1000.0 * near10.volume, 0.0, 8.0);
-  v[i++] = clip(near10.volume > 0.0 ? arm(near10) : 0.0, 0.0, 0.2);
-  v[i++] = clip(near10.volume > 0.0 ? near10.centroid.z() - c.z() : 0.0, -0.2, 0.2);
+  // A group the caller does not need is NaN (XGBoost's missing value), not a plausible value.
+  const auto put = [&](unsigned group, double value, double lo, double hi) {
+    v[i++] = groups_ & group ? clip(value, lo, hi) : std::numeric_limits<float>::quiet_NaN();
+  };
+  Mass near5, near10;
+  if (groups_ & kMassFeatures) {
+    near5 = mass_near(c, 0.05);
+    near10 = mass_near(c, 0.10);
+  }
+  put(kMassFeatures, 1000.0 * near5.volume, 0.0, 1.0);
+  put(kMassFeatures, near5.volume > 0.0 ? arm(near5) : 0.0, 0.0, 0.1);
+  put(kMassFeatures, 1000.0 * near10.volume, 0.0, 8.0);
+  put(kMassFeatures, near10.volume > 0.0 ? arm(near10) : 0.0, 0.0, 0.2);
+  put(kMassFeatures, near10.volume > 0.0 ? near10.centroid.z() - c.z() : 0.0, -0.2, 0.2);
+  put(kBodyGapFeatures, gap_occupied, 0.0, kMaxGap);
+  put(kBodyGapFeatures, gap_nonfree, 0.0, kMaxGap);
+  put(kBodyShellFeatures, frac(shell.occupied, shell.total), 0.0, 1.0);
+  put(kBodyShellFeatures, frac(shell.unknown, shell.total), 0.0, 1.0);
+  put(kFingerGapFeatures, finger_occupied, 0.0, kMaxFingerGap);
+  put(kFingerGapFeatures, finger_nonfree, 0.0, kMaxFingerGap);
   assert(i == kGraspFeatureCount);
 
   if (!with_analytic) return CertainRejection::kNone;
@@ -481,6 +600,36 @@ CertainRejection FeatureEvaluator::evaluate(const Candidate& cand, GraspCandidat
     out->analytic_quality = 0.0;
   }
   return CertainRejection::kNone;
+}
+
+void FeatureEvaluator::first_along(const std::vector<Eigen::Vector3d>& columns, int axis,
+                                   double sign, double reach, const Eigen::Vector3d& c,
+                                   const Eigen::Matrix3d& R, double* occupied,
+                                   double* nonfree) const {
+  const MapField& f = analytic_.field();
+  const Eigen::Vector3d& origin = f.origin();
+  const double inv_h = f.inv_voxel_size();
+  // In steps of half a voxel; per column the states at o + t e (e the grasp-frame axis, signed
+  // by the column's own side for the closing axis) from t = 0 to reach, in grid coordinates.
+  const double step = 0.5 * h_;
+  const int steps = static_cast<int>(std::floor(reach / step + 1e-9));
+  for (const Eigen::Vector3d& o : columns) {
+    const double dir = axis == 1 ? sign * (o.y() < 0.0 ? -1.0 : 1.0) : sign;
+    const Eigen::Vector3d g0 = (c + R * o - origin) * inv_h;
+    const Eigen::Vector3d dg = (dir * step * inv_h) * R.col(axis);
+    for (int k = 0; k <= steps; ++k) {
+      const double t = k * step;
+      if (t >= *occupied && t >= *nonfree) break;  // this column cannot lower either
+      const Eigen::Vector3d g = g0 + k * dg;
+      const std::uint8_t st = f.grid_state(g.x(), g.y(), g.z());
+      if (st == kFree) continue;
+      *nonfree = std::min(*nonfree, t);
+      if (st == kOccupied) {
+        *occupied = std::min(*occupied, t);
+        break;
+      }
+    }
+  }
 }
 
 bool FeatureEvaluator::descent_clear(const Grasp& g) const {

@@ -12,11 +12,28 @@
 
 namespace nbvgrasp::grasp::detail {
 
+/// Groups of features that cost enough to be computed only for a model that reads them (the
+/// grasp-data generator computes all). Which feature is in which group follows its name.
+enum FeatureGroup : unsigned {
+  kCoreFeatures = 1u,
+  kMassFeatures = 2u,        ///< mass_5cm .. rise_10cm
+  kBodyGapFeatures = 4u,     ///< palm_gap_occupied, palm_gap_nonfree
+  kBodyShellFeatures = 8u,   ///< body_shell_occupied, body_shell_unknown
+  kFingerGapFeatures = 16u,  ///< finger_gap_occupied, finger_gap_nonfree
+  kAllFeatures = 31u,
+};
+/// The group of feature `index` (grasp_feature_names() order).
+unsigned feature_group(int index);
+/// The groups a model reading these feature columns needs.
+unsigned feature_groups_of(const std::vector<std::size_t>& columns);
+
 /// Computes GraspCandidate features over one map. The analytic Evaluator supplies the field, the
 /// chord search and (for comparison) the analytic verdict of the same line.
 class FeatureEvaluator {
  public:
-  FeatureEvaluator(const LearnedDetectorOptions& options, const perception::TsdfVolume& tsdf);
+  /// `groups`: the feature groups to compute; the others are NaN in every candidate.
+  FeatureEvaluator(const LearnedDetectorOptions& options, const perception::TsdfVolume& tsdf,
+                   unsigned groups = kAllFeatures);
 
   const Evaluator& analytic() const { return analytic_; }
 
@@ -48,6 +65,14 @@ class FeatureEvaluator {
     return occupied_below_[base + k1 + 1] != occupied_below_[base + k0];
   }
 
+  /// Per column o (grasp frame), the nearest t in [0, reach] (steps of half a voxel) at which
+  /// c + R (o + t e) is occupied, and not free, e = sign * the grasp-frame `axis` (for the closing
+  /// axis, y, also times the sign of o.y: inward for both fingers); lowers *occupied and *nonfree
+  /// to the least over the columns.
+  void first_along(const std::vector<Eigen::Vector3d>& columns, int axis, double sign, double reach,
+                   const Eigen::Vector3d& c, const Eigen::Matrix3d& R, double* occupied,
+                   double* nonfree) const;
+
   /// Sum of a summed-volume table over the index box [lo, hi] (inclusive, inside the grid).
   int box_sum(const std::vector<int>& table, const int* lo, const int* hi) const;
   /// What is not free (material or hidden) among the voxels centred within `half` of c (a
@@ -63,6 +88,7 @@ class FeatureEvaluator {
   bool voxels_free(const double* glo, const double* ghi) const;
 
   const LearnedDetectorOptions& o_;
+  unsigned groups_;
   Evaluator analytic_;
   double h_;
   int n_;
@@ -70,6 +96,11 @@ class FeatureEvaluator {
   std::vector<LatticeBox> approach_fingers_;
   std::vector<std::vector<Eigen::Vector3d>> descent_;  ///< palm, camera, fingers at full opening
   std::vector<std::pair<double, double>> normal_offsets_;  ///< contact-normal samples on the pad
+  /// Starting points of the gap features (grasp frame): the palm's and camera's faces, and the
+  /// open fingers' inner faces over the approach.
+  std::vector<Eigen::Vector3d> gap_columns_body_, gap_columns_fingers_;
+  /// One-layer lattices of the shell around the body's sweep (its sides and front).
+  std::vector<LatticeBox> body_shell_;
   /// Per column (i, j): the number of occupied voxels below z index k, k = 0 .. n.
   std::vector<int> occupied_below_;
   /// Summed-volume table of the voxels that are not free: entry (i, j, k) counts those with all

@@ -10,7 +10,7 @@
 namespace nbvgrasp::grasp {
 
 /// Number of entries of a grasp's feature vector (the learned quality's input).
-inline constexpr int kGraspFeatureCount = 33;
+inline constexpr int kGraspFeatureCount = 39;
 
 /// Names of the features, in vector order (docs/GRASPING.md, "Learned grasp quality", explains
 /// each). A model stores them and refuses a detector whose list differs.

@@ -1,0 +1,18 @@
+# Semantic-policy trials whose views feed grasp data on the maps trials see (training seeds 3100-3299;
+# docs/GRASPING.md, "Labels on the maps trials see"). The records' views, not their outcomes, are
+# used: `grasp-data generate` with `views_from` labels grasps on each trial's final map.
+#
+#   nbvgrasp experiment --config benchmarks/trials_train_pile2.yaml --out trials/trials_train_pile2 --jobs 2
+experiment: trials_train_pile2
+description: semantic trials on pile scenes 3100-3299 (views for grasp data)
+base_config: ../data/configs/paper.yaml
+backend: ode
+# The model that ran these trials (the shipped one until 2026-12-25); run from the repository root.
+overrides:
+  grasp.quality_model: data/models/grasp_quality_ode_19k.json
+policies: [semantic]
+scenes:
+  generate:
+    kind: pile
+    seeds: {from: 3100, to: 3299}
+trial_seeds: scene
