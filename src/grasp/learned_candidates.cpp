@@ -16,8 +16,10 @@ LearnedDetector::LearnedDetector(const LearnedDetectorOptions& options,
                                  std::shared_ptr<const GraspQualityModel> model)
     : options_(options), model_(std::move(model)) {
   options_.validate();
-  // A model trained on a subset of this build's features (an older build's) works.
-  if (model_) model_feature_columns(*model_, grasp_feature_names(), "learned detector");
+  // A model trained on a subset of this build's features (an older build's) works: its columns
+  // are looked up by name once here, not per tick.
+  if (model_)
+    model_columns_ = model_feature_columns(*model_, grasp_feature_names(), "learned detector");
 }
 
 LearnedDetector::~LearnedDetector() = default;

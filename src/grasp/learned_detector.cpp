@@ -9,10 +9,12 @@
 
 namespace nbvgrasp::grasp {
 
-std::vector<double> predict_candidate_quality(const GraspQualityModel& model,
-                                              const std::vector<GraspCandidate>& candidates) {
-  const std::vector<std::size_t> columns =
-      model_feature_columns(model, grasp_feature_names(), "learned detector");
+namespace {
+
+// q of each candidate from the model's feature columns (their indices in grasp_feature_names()).
+std::vector<double> predict_columns(const GraspQualityModel& model,
+                                    const std::vector<GraspCandidate>& candidates,
+                                    const std::vector<std::size_t>& columns) {
   std::vector<float> rows;
   rows.reserve(candidates.size() * columns.size());
   if (columns.size() == kGraspFeatureCount) {  // the model's features are this build's
@@ -27,6 +29,14 @@ std::vector<double> predict_candidate_quality(const GraspQualityModel& model,
   return q;
 }
 
+}  // namespace
+
+std::vector<double> predict_candidate_quality(const GraspQualityModel& model,
+                                              const std::vector<GraspCandidate>& candidates) {
+  return predict_columns(model, candidates,
+                         model_feature_columns(model, grasp_feature_names(), "learned detector"));
+}
+
 std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
   if (!model_)
     throw InputError(
@@ -34,11 +44,9 @@ std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
         "with `nbvgrasp grasp-model train`)");
   // One field and lattice set for the candidates and the descent check; only the feature groups
   // the model reads (a model of an older build skips the newer, costlier ones).
-  const detail::FeatureEvaluator ev(options_, tsdf,
-                                    detail::feature_groups_of(model_feature_columns(
-                                        *model_, grasp_feature_names(), "learned detector")));
+  const detail::FeatureEvaluator ev(options_, tsdf, detail::feature_groups_of(model_columns_));
   std::vector<GraspCandidate> cands = candidates_on(ev, tsdf, false);
-  const std::vector<double> q = predict_candidate_quality(*model_, cands);
+  const std::vector<double> q = predict_columns(*model_, cands, model_columns_);
   std::vector<Grasp> scored;
   scored.reserve(cands.size());
   for (std::size_t i = 0; i < cands.size(); ++i) {

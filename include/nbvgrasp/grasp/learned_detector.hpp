@@ -76,6 +76,8 @@ class LearnedDetector : public GraspDetector {
 
   LearnedDetectorOptions options_;
   std::shared_ptr<const GraspQualityModel> model_;
+  /// Where the model's features sit in grasp_feature_names().
+  std::vector<std::size_t> model_columns_;
   std::vector<std::pair<std::string, std::size_t>> diagnostics_;
 };
 
