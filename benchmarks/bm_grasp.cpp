@@ -95,6 +95,32 @@ void BM_LearnedDetect(benchmark::State& state) {
 }
 BENCHMARK(BM_LearnedDetect)->Arg(3)->Arg(6)->Unit(benchmark::kMillisecond);
 
+// What the loop pays per tick: detect_in() on the target's box (here the soup can's world box; a
+// trial's B_t is that box once the target is seen), evaluating only the candidates near it.
+void BM_LearnedDetectTarget(benchmark::State& state) {
+  const auto tsdf = ycb_map(static_cast<int>(state.range(0)));
+  const ObjectCatalog catalog = ObjectCatalog::load(default_data_dir() + "/objects/catalog.json");
+  const sim::Scene scene =
+      sim::load_scene(default_data_dir() + "/scenes/occluded_soup_can.json", catalog);
+  Aabb region;
+  for (const sim::SceneObject& o : scene.objects)
+    if (o.id == "005_tomato_soup_can")
+      for (const Eigen::Vector3d& v : catalog.collision_mesh(o.id).vertices)
+        region.extend(o.T_world_object * v);
+  grasp::register_builtin_grasp_detectors();
+  GraspConfig config;
+  config.detector = "learned";
+  auto detector = grasp::make_grasp_detector("learned", config);
+  std::size_t grasps = 0;
+  for (auto _ : state) {
+    const auto out = detector->detect_in(*tsdf, region);
+    grasps = out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["grasps"] = static_cast<double>(grasps);
+}
+BENCHMARK(BM_LearnedDetectTarget)->Arg(3)->Arg(6)->Unit(benchmark::kMillisecond);
+
 // Filter (eq. 6) and stability window over one view's output: negligible next to detection.
 void BM_FilterAndStability(benchmark::State& state) {
   const auto tsdf = ycb_map(3);

@@ -158,6 +158,13 @@ TEST(VoxelBox, EmptyGrowAndCount) {
   EXPECT_FALSE(b.contains(VoxelIndex(3, 4, 5)));
 }
 
+TEST(Aabb, GrownMovesEveryFaceOutAndKeepsEmptyBoxesEmpty) {
+  const Aabb b = Aabb(Eigen::Vector3d(0.0, 1.0, 2.0), Eigen::Vector3d(1.0, 2.0, 3.0)).grown(0.5);
+  EXPECT_TRUE(b.min.isApprox(Eigen::Vector3d(-0.5, 0.5, 1.5)));
+  EXPECT_TRUE(b.max.isApprox(Eigen::Vector3d(1.5, 2.5, 3.5)));
+  EXPECT_TRUE(Aabb().grown(1.0).empty());
+}
+
 TEST(Aabb, RayIntersection) {
   const Aabb box(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones());
   double t0, t1;

@@ -692,6 +692,65 @@ TEST(LearnedDetector, ModelOnASubsetOfTheFeaturesScoresTheirColumns) {
   }
 }
 
+// Two cubes 14 cm apart: nothing links their grasps (no candidate lies between them), so the
+// grasps detect_in finds in one cube's box are exactly the full detection's there, and the other
+// cube's candidates are never evaluated.
+const perception::TsdfVolume& two_cubes_map() {
+  static const perception::TsdfVolume tsdf =
+      integrate(BoxScene{{box_on_table(0.5, -0.07, Vector3d(0.05, 0.05, 0.05)),
+                          box_on_table(0.5, 0.07, Vector3d(0.05, 0.05, 0.05))}},
+                top_views());
+  return tsdf;
+}
+
+std::size_t rejection_total(const GraspDetector& det) {
+  std::size_t n = 0;
+  for (const auto& [reason, count] : det.diagnostics()) n += count;
+  return n;
+}
+
+TEST(LearnedDetector, DetectInFindsTheRegionsGraspsOfTheWholeMapAndEvaluatesLess) {
+  register_builtin_grasp_detectors();
+  auto det = make_grasp_detector("learned", GraspConfig());
+  const std::vector<Grasp> all = det->detect(two_cubes_map());
+  const std::size_t all_rejected = rejection_total(*det);
+  const Aabb region(Vector3d(0.475, -0.095, 0.0), Vector3d(0.525, -0.045, 0.05));
+  const std::vector<Grasp> near = det->detect_in(two_cubes_map(), region);
+  std::vector<Grasp> expected;
+  for (const Grasp& g : all)
+    if (region.contains(g.position())) expected.push_back(g);
+  ASSERT_GE(expected.size(), 2u);
+  ASSERT_EQ(near.size(), expected.size());
+  for (std::size_t i = 0; i < near.size(); ++i) {
+    EXPECT_EQ(near[i].quality, expected[i].quality) << i;
+    EXPECT_TRUE(near[i].pose.isApprox(expected[i].pose, 0.0)) << i;
+  }
+  // Candidates of the other cube were skipped: fewer were rejected.
+  EXPECT_LT(rejection_total(*det) * 10, all_rejected * 7);
+}
+
+TEST(LearnedDetector, DetectInAnEmptyRegionFindsNothingAndClearsTheDiagnostics) {
+  register_builtin_grasp_detectors();
+  auto det = make_grasp_detector("learned", GraspConfig());
+  ASSERT_FALSE(det->detect(cube_map()).empty());
+  ASSERT_GT(rejection_total(*det), 0u);
+  EXPECT_TRUE(det->detect_in(cube_map(), Aabb()).empty());
+  EXPECT_TRUE(det->diagnostics().empty());
+}
+
+TEST(GraspDetector, DefaultDetectInKeepsTheWholeMapsGraspsInTheRegion) {
+  AntipodalDetector det{GraspConfig()};
+  const std::vector<Grasp> all = det.detect(two_cubes_map());
+  const Aabb region(Vector3d(0.475, 0.045, 0.0), Vector3d(0.525, 0.095, 0.05));
+  const std::vector<Grasp> near = det.detect_in(two_cubes_map(), region);
+  std::size_t in_region = 0;
+  for (const Grasp& g : all) in_region += region.contains(g.position());
+  ASSERT_GT(in_region, 0u);
+  EXPECT_EQ(near.size(), in_region);
+  for (const Grasp& g : near) EXPECT_TRUE(region.contains(g.position()));
+  EXPECT_LT(near.size(), all.size());
+}
+
 TEST(LearnedDetector, MissingModelFileIsNamed) {
   register_builtin_grasp_detectors();
   GraspConfig config;

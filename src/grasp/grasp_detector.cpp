@@ -1,5 +1,6 @@
 #include "nbvgrasp/grasp/grasp_detector.hpp"
 
+#include <algorithm>
 #include <memory>
 
 #include "nbvgrasp/core/errors.hpp"
@@ -19,6 +20,15 @@ Registry<GraspDetectorFactory>& registry() {
 }
 
 }  // namespace
+
+std::vector<Grasp> GraspDetector::detect_in(const perception::TsdfVolume& tsdf,
+                                            const Aabb& region) {
+  std::vector<Grasp> out = detect(tsdf);
+  out.erase(std::remove_if(out.begin(), out.end(),
+                           [&](const Grasp& g) { return !region.contains(g.position()); }),
+            out.end());
+  return out;
+}
 
 void register_grasp_detector(const std::string& name, GraspDetectorFactory factory) {
   if (name.empty()) throw InputError("register_grasp_detector: the name must not be empty");

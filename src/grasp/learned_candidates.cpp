@@ -35,16 +35,26 @@ std::vector<GraspCandidate> LearnedDetector::candidates(const perception::TsdfVo
 
 std::vector<GraspCandidate> LearnedDetector::candidates_on(const detail::FeatureEvaluator& ev,
                                                            const perception::TsdfVolume& tsdf,
-                                                           bool with_analytic) {
+                                                           bool with_analytic, const Aabb* region) {
   const AntipodalOptions& s = options_.sampler;
+  const double h = tsdf.grid().voxel_size();
   const auto points = detail::surface_points(ev.analytic().field(), s.surface_block,
                                              s.table_height + s.min_surface_height);
+  // Re-centring moves a grasp along its closing line by less than half the hand's opening, so a
+  // line starting further than that from the near region cannot end in it.
+  Aabb near, reach;
+  if (region) {
+    near = region->grown(s.nms_radius_voxels * h);
+    reach = near.grown(0.5 * s.hand.max_width);
+  }
   std::size_t counts[6] = {};
   std::vector<GraspCandidate> out;
-  for (detail::Candidate cand : detail::generate_candidates(s, points, tsdf.grid().voxel_size())) {
+  for (detail::Candidate cand : detail::generate_candidates(s, points, h)) {
+    if (region && !reach.contains(cand.point)) continue;
     cand.closing = detail::canonical_closing(cand.closing);
     GraspCandidate c;
     const CertainRejection r = ev.evaluate(cand, &c, with_analytic);
+    if (r == CertainRejection::kNone && region && !near.contains(c.grasp.position())) continue;
     ++counts[static_cast<int>(r)];
     if (r == CertainRejection::kNone) out.push_back(c);
   }

@@ -38,6 +38,24 @@ std::vector<double> predict_candidate_quality(const GraspQualityModel& model,
 }
 
 std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
+  return detect_near(tsdf, nullptr);
+}
+
+std::vector<Grasp> LearnedDetector::detect_in(const perception::TsdfVolume& tsdf,
+                                              const Aabb& region) {
+  if (region.empty()) {
+    diagnostics_.clear();
+    return {};
+  }
+  std::vector<Grasp> out = detect_near(tsdf, &region);
+  out.erase(std::remove_if(out.begin(), out.end(),
+                           [&](const Grasp& g) { return !region.contains(g.position()); }),
+            out.end());
+  return out;
+}
+
+std::vector<Grasp> LearnedDetector::detect_near(const perception::TsdfVolume& tsdf,
+                                                const Aabb* region) {
   if (!model_)
     throw InputError(
         "learned detector: no quality model loaded (grasp.quality_model; train one "
@@ -45,7 +63,7 @@ std::vector<Grasp> LearnedDetector::detect(const perception::TsdfVolume& tsdf) {
   // One field and lattice set for the candidates and the descent check; only the feature groups
   // the model reads (a model of an older build skips the newer, costlier ones).
   const detail::FeatureEvaluator ev(options_, tsdf, detail::feature_groups_of(model_columns_));
-  std::vector<GraspCandidate> cands = candidates_on(ev, tsdf, false);
+  std::vector<GraspCandidate> cands = candidates_on(ev, tsdf, false, region);
   const std::vector<double> q = predict_columns(*model_, cands, model_columns_);
   std::vector<Grasp> scored;
   scored.reserve(cands.size());

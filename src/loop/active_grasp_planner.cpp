@@ -97,9 +97,11 @@ TickResult ActiveGraspPlanner::tick(const Pose& T_world_camera,
 
   // Grasp pipeline on the current map: detector, eq. 6 filter, the arm's reachability, stability.
   const auto grasp_start = Clock::now();
-  const std::vector<grasp::Grasp> grasps = grasp_detector_->detect(tsdf_);
   const VoxelBox box = given_box_ ? *given_box_ : out.b_t;
-  std::vector<grasp::Grasp> valid = filter_.filter(grasps, grasp::target_region(grid_, box));
+  const Aabb region = grasp::target_region(grid_, box);
+  // Only grasps in the box are used: the detector may skip the rest of the map.
+  const std::vector<grasp::Grasp> grasps = grasp_detector_->detect_in(tsdf_, region);
+  std::vector<grasp::Grasp> valid = filter_.filter(grasps, region);
   if (config_.grasp.target_contact_voxels >= 0) {
     const std::size_t in_box = valid.size();
     valid = grasp::keep_touching_label(valid, semantic_, semantic_.find_label(target_class_),

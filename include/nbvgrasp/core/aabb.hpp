@@ -35,6 +35,12 @@ struct Aabb {
     extend(other.min);
     extend(other.max);
   }
+  /// The box grown by `margin` on every side (an empty box stays empty).
+  Aabb grown(double margin) const {
+    if (empty()) return *this;
+    const Eigen::Vector3d m = Eigen::Vector3d::Constant(margin);
+    return Aabb(min - m, max + m);
+  }
   bool intersects(const Aabb& other) const {
     return !empty() && !other.empty() && (min.array() <= other.max.array()).all() &&
            (other.min.array() <= max.array()).all();

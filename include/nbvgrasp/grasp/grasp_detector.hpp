@@ -23,6 +23,12 @@ class GraspDetector {
  public:
   virtual ~GraspDetector() = default;
   virtual std::vector<Grasp> detect(const perception::TsdfVolume& tsdf) = 0;
+  /// The grasps whose position lies in `region` (world), for a caller that uses no others (the
+  /// loop: the target's box B_t). The default is detect() on the whole map filtered to the
+  /// region. A detector may instead work only near the region (`learned` does): then a grasp is
+  /// suppressed only by neighbours within one suppression radius of the region, not by one further
+  /// out. An empty region gives no grasps.
+  virtual std::vector<Grasp> detect_in(const perception::TsdfVolume& tsdf, const Aabb& region);
   virtual std::string name() const = 0;
   /// Why the last detect() dropped what it dropped, as (reason, count) pairs with nonzero counts,
   /// for trial records; empty when the detector keeps no such statistics.

@@ -65,14 +65,21 @@ class LearnedDetector : public GraspDetector {
                                          bool with_analytic = true);
 
   std::vector<Grasp> detect(const perception::TsdfVolume& tsdf) override;
+  /// Only the candidates that can end within one suppression radius of `region` are evaluated and
+  /// scored (the loop's cost per tick: docs/PERFORMANCE.md); nothing for an empty region.
+  std::vector<Grasp> detect_in(const perception::TsdfVolume& tsdf, const Aabb& region) override;
   std::string name() const override { return "learned"; }
   std::vector<std::pair<std::string, std::size_t>> diagnostics() const override;
 
   const LearnedDetectorOptions& options() const { return options_; }
 
  private:
+  /// `region`: only candidates whose grasp position ends within one suppression radius of it
+  /// (all when null).
   std::vector<GraspCandidate> candidates_on(const detail::FeatureEvaluator& ev,
-                                            const perception::TsdfVolume& tsdf, bool with_analytic);
+                                            const perception::TsdfVolume& tsdf, bool with_analytic,
+                                            const Aabb* region = nullptr);
+  std::vector<Grasp> detect_near(const perception::TsdfVolume& tsdf, const Aabb* region);
 
   LearnedDetectorOptions options_;
   std::shared_ptr<const GraspQualityModel> model_;

@@ -47,7 +47,7 @@ struct TickResult {
   Pose T_world_camera = Pose::Identity();  ///< the (believed) camera pose the tick was taken at
   std::size_t semantic_voxels = 0;         ///< |S_t| of the target class
   VoxelBox b_t;                            ///< B_t of the target class
-  int grasp_candidates = 0;                ///< detector output
+  int grasp_candidates = 0;                ///< detector output in the box (detect_in)
   int valid_grasps = 0;                    ///< after eq. 6 and the reachability check
   int unreachable_grasps = 0;              ///< eq. 6-valid grasps the reachability check dropped
   int off_target_grasps = 0;               ///< eq. 6-valid grasps touching no target voxel

@@ -41,7 +41,7 @@ struct TickRecord {
   int detections = 0;               ///< target detections in the tick's frame (any confidence)
   std::size_t semantic_voxels = 0;  ///< |S_t| of the target class after this tick
   VoxelBox b_t;                     ///< B_t of the target class after this tick
-  int grasp_candidates = 0;         ///< detector output
+  int grasp_candidates = 0;         ///< detector output in the target box (detect_in)
   int valid_grasps = 0;             ///< after the eq. 6 filter and the reachability check
   /// Detector diagnostics (GraspDetector::diagnostics), nonzero ones.
   std::vector<std::pair<std::string, std::size_t>> grasp_rejections;
