@@ -1,0 +1,14 @@
+# The grasps a trial could have executed (docs/GRASPING.md, "Labels on the maps trials see"): on
+# each trial map of benchmarks/trials_train_pile3.yaml (training pile seeds 3300-3499), only candidates meant for the
+# trial's target (the object nearest to both contacts), the best-scored by
+# data/models/grasp_quality_ode_31k.json (sha256 c7d7bba6..., the model that ran the trials, shipped at 0435c5e) first,
+# then seeded draws among those >= tau_q = 0.7, then among the rest: also the target grasps the
+# model rejects, which the trial never tried.
+#
+#   nbvgrasp experiment --config benchmarks/trials_train_pile3.yaml --out trials/trials_train_pile3 --jobs 2
+#   nbvgrasp grasp-data generate --spec benchmarks/grasp_data_trialmaps_pile3_target.yaml --out gd/trialmaps_pile3_target --jobs 2
+name: trialmaps_pile3_target
+views_from: ../trials/trials_train_pile3
+target_only: true
+grasps_per_scene: 24
+selection: {model: ../data/models/grasp_quality_ode_31k.json, min_quality: 0.7}

@@ -1,0 +1,18 @@
+# Semantic-policy trials whose views feed grasp data on the maps trials see (training seeds 3300-3499;
+# docs/GRASPING.md, "Labels on the maps trials see"). The records' views, not their outcomes, are
+# used: `grasp-data generate` with `views_from` labels grasps on each trial's final map.
+#
+#   nbvgrasp experiment --config benchmarks/trials_train_pile3.yaml --out trials/trials_train_pile3 --jobs 2
+experiment: trials_train_pile3
+description: semantic trials on pile scenes 3300-3499 (views for grasp data)
+base_config: ../data/configs/paper.yaml
+backend: ode
+# The model that ran these trials (the shipped one of 0435c5e, sha256 c7d7bba6...); run from the repository root.
+overrides:
+  grasp.quality_model: data/models/grasp_quality_ode_31k.json
+policies: [semantic]
+scenes:
+  generate:
+    kind: pile
+    seeds: {from: 3300, to: 3499}
+trial_seeds: scene
