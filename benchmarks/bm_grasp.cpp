@@ -79,12 +79,16 @@ BENCHMARK(BM_DetectGrasps)->Arg(3)->Arg(6)->Unit(benchmark::kMillisecond);
 
 // The `learned` detector as trials make it (the shipped model): candidates, features, one batch
 // prediction, NMS and the descent check.
-void BM_LearnedDetect(benchmark::State& state) {
-  const auto tsdf = ycb_map(static_cast<int>(state.range(0)));
+std::unique_ptr<grasp::GraspDetector> learned_detector() {
   grasp::register_builtin_grasp_detectors();
   GraspConfig config;
   config.detector = "learned";
-  auto detector = grasp::make_grasp_detector("learned", config);
+  return grasp::make_grasp_detector("learned", config);
+}
+
+void BM_LearnedDetect(benchmark::State& state) {
+  const auto tsdf = ycb_map(static_cast<int>(state.range(0)));
+  auto detector = learned_detector();
   std::size_t grasps = 0;
   for (auto _ : state) {
     const auto out = detector->detect(*tsdf);
@@ -107,10 +111,7 @@ void BM_LearnedDetectTarget(benchmark::State& state) {
     if (o.id == "005_tomato_soup_can")
       for (const Eigen::Vector3d& v : catalog.collision_mesh(o.id).vertices)
         region.extend(o.T_world_object * v);
-  grasp::register_builtin_grasp_detectors();
-  GraspConfig config;
-  config.detector = "learned";
-  auto detector = grasp::make_grasp_detector("learned", config);
+  auto detector = learned_detector();
   std::size_t grasps = 0;
   for (auto _ : state) {
     const auto out = detector->detect_in(*tsdf, region);
