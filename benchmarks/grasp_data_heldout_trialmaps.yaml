@@ -11,3 +11,6 @@ name: heldout_trialmaps
 views_from: ../trials/trials_heldout_pile
 grasps_per_scene: 24
 selection: {model: ../data/models/grasp_quality_ode_19k.json, min_quality: 0.7}
+# Candidates as when these labels were made (before tilted approaches).
+overrides:
+  grasp.tilted_approaches: 0

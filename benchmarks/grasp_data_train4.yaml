@@ -12,3 +12,6 @@ views: {min: 1, max: 6}
 elevation_deg: {min: 30, max: 90}
 grasps_per_scene: 24
 selection: {model: ../data/models/grasp_quality_ode_uniform.json, min_quality: 0.7}
+# Candidates as when these labels were made (before tilted approaches).
+overrides:
+  grasp.tilted_approaches: 0

@@ -10,6 +10,7 @@ backend: ode
 # The model that ran these trials (the shipped one until 2026-12-25); run from the repository root.
 overrides:
   grasp.quality_model: data/models/grasp_quality_ode_19k.json
+  grasp.tilted_approaches: 0   # the detector these trials ran with (before tilted approaches)
 policies: [semantic]
 scenes:
   generate:

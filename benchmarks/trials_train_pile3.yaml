@@ -10,6 +10,7 @@ backend: ode
 # The model that ran these trials (the shipped one of 0435c5e, sha256 c7d7bba6...); run from the repository root.
 overrides:
   grasp.quality_model: data/models/grasp_quality_ode_31k.json
+  grasp.tilted_approaches: 0   # the detector these trials ran with (before tilted approaches)
 policies: [semantic]
 scenes:
   generate:

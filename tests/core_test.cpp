@@ -373,6 +373,8 @@ TEST(Config, OutOfRangeIsNamed) {
   EXPECT_THROW(parse_config("camera:\n  depth_noise: perlin\n"), ConfigError);
   EXPECT_THROW(parse_config("camera:\n  near: 3.0\n"), ConfigError);                 // far <= near
   EXPECT_THROW(parse_config("grasp:\n  target_contact_voxels: -2\n"), ConfigError);  // -1 = off
+  EXPECT_THROW(parse_config("grasp:\n  tilted_approaches: 17\n"), ConfigError);
+  EXPECT_THROW(parse_config("grasp:\n  tilted_approach_deg: 75\n"), ConfigError);
 }
 
 TEST(Config, OverrideSetsOneKey) {

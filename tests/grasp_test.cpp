@@ -692,6 +692,31 @@ TEST(LearnedDetector, ModelOnASubsetOfTheFeaturesScoresTheirColumns) {
   }
 }
 
+// The cube's top faces straight up: with tilted approaches on, candidates come in at 30 deg from
+// vertical from each of the four azimuths (x, y, -x, -y); without, none does.
+TEST(LearnedDetector, TiltedApproachesComeInAtTheirAngleFromEachAzimuth) {
+  const auto tilted_at = [](const std::vector<GraspCandidate>& cands, int k) {
+    const double phi = M_PI / 2 * k, t = deg_to_rad(30.0);
+    const Vector3d a(std::sin(t) * std::cos(phi), std::sin(t) * std::sin(phi), -std::cos(t));
+    std::size_t n = 0;
+    for (const GraspCandidate& c : cands)
+      n += c.grasp.approach().dot(a) > std::cos(deg_to_rad(1.0));
+    return n;
+  };
+  LearnedDetectorOptions on;
+  LearnedDetectorOptions off;
+  off.tilted_approaches = 0;
+  const auto with = LearnedDetector(on).candidates(cube_map(), false);
+  const auto without = LearnedDetector(off).candidates(cube_map(), false);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_GT(tilted_at(with, k), 0u) << k;
+    EXPECT_EQ(tilted_at(without, k), 0u) << k;
+  }
+  EXPECT_GT(with.size(), without.size());
+  off.tilted_approaches = -1;
+  EXPECT_THROW(LearnedDetector{off}, ConfigError);
+}
+
 // Two cubes 14 cm apart: nothing links their grasps (no candidate lies between them), so the
 // grasps detect_in finds in one cube's box are exactly the full detection's there, and the other
 // cube's candidates are never evaluated.

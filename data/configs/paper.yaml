@@ -58,6 +58,8 @@ grasp:
   stability_rule: position      # position | quality (active_grasp's rule)
   target_contact_voxels: 1      # a valid grasp touches a target-labelled voxel (-1 = eq. 6 alone)
   friction_coefficient: 0.5
+  tilted_approaches: 4          # learned detector: tilted approaches to surfaces facing up (0 = off)
+  tilted_approach_deg: 30.0     # their angle from vertical
   vgn_model: ""                 # weights of the vgn detector (docs/GRASPING.md); empty = none
   quality_model: ""             # model of the learned detector; empty = data/models/grasp_quality_ode.json
 

@@ -71,6 +71,8 @@ void visit_fields(Config& c, Visitor&& v) {
   v.choice("grasp", "stability_rule", c.grasp.stability_rule, {"position", "quality"});
   v.integer("grasp", "target_contact_voxels", c.grasp.target_contact_voxels, -1, 10);
   v.real("grasp", "friction_coefficient", c.grasp.friction_coefficient, 0.0, 10.0);
+  v.integer("grasp", "tilted_approaches", c.grasp.tilted_approaches, 0, 16);
+  v.real("grasp", "tilted_approach_deg", c.grasp.tilted_approach_deg, 0.0, 60.0);
   v.path("grasp", "vgn_model", c.grasp.vgn_model);
   v.path("grasp", "quality_model", c.grasp.quality_model);
 

@@ -98,6 +98,8 @@ std::vector<Pose> label_views(const GraspDataSpec& spec, const std::string& scen
 grasp::LearnedDetectorOptions label_detector_options(const Config& config) {
   grasp::LearnedDetectorOptions lo;
   lo.sampler.friction_coefficient = config.grasp.friction_coefficient;
+  lo.tilted_approaches = config.grasp.tilted_approaches;
+  lo.tilted_approach_deg = config.grasp.tilted_approach_deg;
   return lo;
 }
 

@@ -1,5 +1,6 @@
 #include "candidate_sampler.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "nbvgrasp/core/geometry.hpp"
@@ -57,7 +58,18 @@ std::vector<SurfacePoint> surface_points(const MapField& f, int b, double min_z)
 // "Candidates").
 template <class Visit>
 void generate(const AntipodalOptions& o, const std::vector<SurfacePoint>& points, double h,
-              Visit&& visit) {
+              const TiltedApproaches& tilted, Visit&& visit) {
+  // Tilted approaches: to surfaces facing up, where a top-down hand meets the neighbours of a
+  // pile with its palm and fingers, a tilt lets it come in over the lower side.
+  constexpr int kMaxApproaches = 2 + 16;
+  const double cos_facing_up = std::cos(deg_to_rad(30.0));
+  std::vector<Eigen::Vector3d> tilted_dirs;
+  const double t = deg_to_rad(tilted.angle_deg);
+  for (int k = 0; k < std::min(tilted.count, kMaxApproaches - 2); ++k) {
+    const double phi = 2.0 * M_PI * k / tilted.count;
+    tilted_dirs.emplace_back(std::sin(t) * std::cos(phi), std::sin(t) * std::sin(phi),
+                             -std::cos(t));
+  }
   std::vector<std::pair<double, double>> yaws;  // (cos, sin) of the uniform yaws
   for (int k = 0; k < o.yaw_count; ++k)
     yaws.emplace_back(std::cos(M_PI * k / o.yaw_count), std::sin(M_PI * k / o.yaw_count));
@@ -65,13 +77,15 @@ void generate(const AntipodalOptions& o, const std::vector<SurfacePoint>& points
   const double cos_duplicate = std::cos(deg_to_rad(10.0));
   for (const SurfacePoint& sp : points) {
     if (sp.n.z() < -0.5) continue;  // faces looking down cannot be approached from above
-    Eigen::Vector3d approaches[2];
+    Eigen::Vector3d approaches[kMaxApproaches];
     int na = 0;
     if (o.approach_against_normal && -sp.n.z() <= o.max_approach_up) approaches[na++] = -sp.n;
     if (o.approach_top_down) {
       const Eigen::Vector3d down(0, 0, -1);
       if (na == 0 || approaches[0].dot(down) < cos_duplicate) approaches[na++] = down;
     }
+    if (sp.n.z() > cos_facing_up)
+      for (const Eigen::Vector3d& a : tilted_dirs) approaches[na++] = a;
     for (int ia = 0; ia < na; ++ia) {
       const Eigen::Vector3d& a = approaches[ia];
       Eigen::Vector3d u, v;
@@ -95,9 +109,10 @@ void generate(const AntipodalOptions& o, const std::vector<SurfacePoint>& points
 }
 
 std::vector<Candidate> generate_candidates(const AntipodalOptions& o,
-                                           const std::vector<SurfacePoint>& points, double h) {
+                                           const std::vector<SurfacePoint>& points, double h,
+                                           const TiltedApproaches& tilted) {
   std::vector<Candidate> out;
-  generate(o, points, h, [&](const Candidate& c) { out.push_back(c); });
+  generate(o, points, h, tilted, [&](const Candidate& c) { out.push_back(c); });
   return out;
 }
 

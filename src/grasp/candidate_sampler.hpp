@@ -27,9 +27,16 @@ struct SurfacePoint {
 // normal.
 std::vector<SurfacePoint> surface_points(const MapField& f, int b, double min_z);
 
+// Extra approaches to surface points facing up: `count` azimuths at `angle_deg` from vertical.
+struct TiltedApproaches {
+  int count = 0;
+  double angle_deg = 0.0;
+};
+
 // Every closing line of every surface point (docs/GRASPING.md, "Candidates"), in a fixed order.
 std::vector<Candidate> generate_candidates(const AntipodalOptions& o,
-                                           const std::vector<SurfacePoint>& points, double h);
+                                           const std::vector<SurfacePoint>& points, double h,
+                                           const TiltedApproaches& tilted = {});
 
 // Canonical closing direction: the fingers are symmetric, so y and -y describe the same grasp; keep
 // the one whose first non-negligible component (world x, then y, then z) is positive.

@@ -45,6 +45,8 @@ void register_builtin_grasp_detectors() {
       "learned", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
         LearnedDetectorOptions options;
         options.sampler.friction_coefficient = config.friction_coefficient;
+        options.tilted_approaches = config.tilted_approaches;
+        options.tilted_approach_deg = config.tilted_approach_deg;
         const std::string path = config.quality_model.empty()
                                      ? default_data_dir() + "/models/grasp_quality_ode.json"
                                      : config.quality_model;

@@ -49,7 +49,8 @@ std::vector<GraspCandidate> LearnedDetector::candidates_on(const detail::Feature
   }
   std::size_t counts[6] = {};
   std::vector<GraspCandidate> out;
-  for (detail::Candidate cand : detail::generate_candidates(s, points, h)) {
+  const detail::TiltedApproaches tilted{options_.tilted_approaches, options_.tilted_approach_deg};
+  for (detail::Candidate cand : detail::generate_candidates(s, points, h, tilted)) {
     if (region && !reach.contains(cand.point)) continue;
     cand.closing = detail::canonical_closing(cand.closing);
     GraspCandidate c;

@@ -91,6 +91,12 @@ void LearnedDetectorOptions::validate() const {
   if (!(approach_margin >= 0.0 && approach_margin <= 0.05))
     throw ConfigError("learned detector: approach_margin must be in [0, 0.05] m, got " +
                       std::to_string(approach_margin));
+  if (tilted_approaches < 0 || tilted_approaches > 16)
+    throw ConfigError("learned detector: tilted_approaches must be in [0, 16], got " +
+                      std::to_string(tilted_approaches));
+  if (!(tilted_approach_deg >= 0.0 && tilted_approach_deg <= 60.0))
+    throw ConfigError("learned detector: tilted_approach_deg must be in [0, 60], got " +
+                      std::to_string(tilted_approach_deg));
 }
 
 namespace detail {

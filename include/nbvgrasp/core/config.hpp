@@ -86,6 +86,11 @@ struct GraspConfig {
   /// pass eq. 6 (docs/GRASPING.md, "Target contact").
   int target_contact_voxels = 1;
   double friction_coefficient = 0.5;  ///< friction cone used by the analytic detector
+  /// The `learned` detector also approaches surfaces facing up (normal within 30 deg of +z) from
+  /// this many azimuths at `tilted_approach_deg` from vertical, besides top-down and against the
+  /// normal (0 = off; docs/GRASPING.md, "Candidates").
+  int tilted_approaches = 4;
+  double tilted_approach_deg = 30.0;
   /// Weights of the `vgn` detector (scripts/convert_vgn_weights.py output); empty = none.
   std::string vgn_model;
   /// Model of the `learned` detector (`nbvgrasp grasp-model train`); empty = the shipped

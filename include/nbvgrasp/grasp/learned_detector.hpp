@@ -28,6 +28,11 @@ struct LearnedDetectorOptions {
   double descent_height = 0.25;
   double approach_margin = 0.01;
   bool check_descent = true;
+  /// Approaches to surfaces facing up (normal within 30 deg of +z) from `tilted_approaches`
+  /// azimuths at `tilted_approach_deg` from vertical, besides top-down and against the normal
+  /// (GraspConfig::tilted_approaches; docs/GRASPING.md, "Candidates").
+  int tilted_approaches = 4;
+  double tilted_approach_deg = 30.0;
   void validate() const;
 };
 
