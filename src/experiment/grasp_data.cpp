@@ -95,14 +95,6 @@ std::vector<Pose> label_views(const GraspDataSpec& spec, const std::string& scen
   return views;
 }
 
-grasp::LearnedDetectorOptions label_detector_options(const Config& config) {
-  grasp::LearnedDetectorOptions lo;
-  lo.sampler.friction_coefficient = config.grasp.friction_coefficient;
-  lo.tilted_approaches = config.grasp.tilted_approaches;
-  lo.tilted_approach_deg = config.grasp.tilted_approach_deg;
-  return lo;
-}
-
 }  // namespace detail
 
 namespace {
@@ -225,7 +217,7 @@ SceneLabels label_scene(const GraspDataSpec& spec, int index, const ObjectCatalo
   }
   const std::vector<Pose> views = detail::label_views(spec, name, seed);
   const perception::TsdfVolume tsdf = detail::fuse_label_views(scene, catalog, config, views);
-  const grasp::LearnedDetectorOptions lo = detail::label_detector_options(config);
+  const grasp::LearnedDetectorOptions lo = grasp::learned_detector_options(config.grasp);
   const std::shared_ptr<const grasp::GraspQualityModel> selector =
       spec.selection_model.empty() ? nullptr
                                    : grasp::load_shared_grasp_quality_model(spec.selection_model);

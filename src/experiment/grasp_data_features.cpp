@@ -45,7 +45,7 @@ void featurize_block(const GraspDataSpec& spec, const ObjectCatalog& catalog,
                      " are not those of the spec " + spec.source +
                      " (featurize with the spec the data was generated from)");
   const perception::TsdfVolume tsdf = detail::fuse_label_views(scene, catalog, spec.base, views);
-  grasp::LearnedDetector detector(detail::label_detector_options(spec.base));
+  grasp::LearnedDetector detector(grasp::learned_detector_options(spec.base.grasp));
   const std::vector<grasp::GraspCandidate> candidates = detector.candidates(tsdf, false);
   const std::vector<std::string>& names = grasp::grasp_feature_names();
   for (std::size_t n = 0; n < lines->size(); ++n) {

@@ -41,7 +41,4 @@ std::vector<Pose> label_views(const GraspDataSpec& spec, const std::string& scen
 perception::TsdfVolume fuse_label_views(const sim::Scene& scene, const ObjectCatalog& catalog,
                                         const Config& config, const std::vector<Pose>& views);
 
-/// The learned detector's options whose candidates the generator labels.
-grasp::LearnedDetectorOptions label_detector_options(const Config& config);
-
 }  // namespace nbvgrasp::experiment::detail

@@ -23,11 +23,14 @@ Registry<GraspDetectorFactory>& registry() {
 
 std::vector<Grasp> GraspDetector::detect_in(const perception::TsdfVolume& tsdf,
                                             const Aabb& region) {
-  std::vector<Grasp> out = detect(tsdf);
-  out.erase(std::remove_if(out.begin(), out.end(),
-                           [&](const Grasp& g) { return !region.contains(g.position()); }),
-            out.end());
-  return out;
+  return keep_in_region(detect(tsdf), region);
+}
+
+std::vector<Grasp> GraspDetector::keep_in_region(std::vector<Grasp> grasps, const Aabb& region) {
+  grasps.erase(std::remove_if(grasps.begin(), grasps.end(),
+                              [&](const Grasp& g) { return !region.contains(g.position()); }),
+               grasps.end());
+  return grasps;
 }
 
 void register_grasp_detector(const std::string& name, GraspDetectorFactory factory) {
@@ -43,14 +46,11 @@ void register_builtin_grasp_detectors() {
                           });
   register_grasp_detector(
       "learned", [](const GraspConfig& config) -> std::unique_ptr<GraspDetector> {
-        LearnedDetectorOptions options;
-        options.sampler.friction_coefficient = config.friction_coefficient;
-        options.tilted_approaches = config.tilted_approaches;
-        options.tilted_approach_deg = config.tilted_approach_deg;
         const std::string path = config.quality_model.empty()
                                      ? default_data_dir() + "/models/grasp_quality_ode.json"
                                      : config.quality_model;
-        return std::make_unique<LearnedDetector>(options, load_shared_grasp_quality_model(path));
+        return std::make_unique<LearnedDetector>(learned_detector_options(config),
+                                                 load_shared_grasp_quality_model(path));
       });
   // Only a build with LibTorch can run VGN; elsewhere asking for it explains why it is missing.
   if (vgn_available())

@@ -47,11 +47,7 @@ std::vector<Grasp> LearnedDetector::detect_in(const perception::TsdfVolume& tsdf
     diagnostics_.clear();
     return {};
   }
-  std::vector<Grasp> out = detect_near(tsdf, &region);
-  out.erase(std::remove_if(out.begin(), out.end(),
-                           [&](const Grasp& g) { return !region.contains(g.position()); }),
-            out.end());
-  return out;
+  return keep_in_region(detect_near(tsdf, &region), region);
 }
 
 std::vector<Grasp> LearnedDetector::detect_near(const perception::TsdfVolume& tsdf,

@@ -80,6 +80,14 @@ std::string to_string(CertainRejection rejection) {
   return "unknown";
 }
 
+LearnedDetectorOptions learned_detector_options(const GraspConfig& config) {
+  LearnedDetectorOptions options;
+  options.sampler.friction_coefficient = config.friction_coefficient;
+  options.tilted_approaches = config.tilted_approaches;
+  options.tilted_approach_deg = config.tilted_approach_deg;
+  return options;
+}
+
 void LearnedDetectorOptions::validate() const {
   sampler.validate();
   if (!(feature_spacing_voxels >= 0.5 && feature_spacing_voxels <= 8.0))

@@ -33,6 +33,10 @@ class GraspDetector {
   /// Why the last detect() dropped what it dropped, as (reason, count) pairs with nonzero counts,
   /// for trial records; empty when the detector keeps no such statistics.
   virtual std::vector<std::pair<std::string, std::size_t>> diagnostics() const { return {}; }
+
+ protected:
+  /// `grasps` less those whose position lies outside `region` (order kept).
+  static std::vector<Grasp> keep_in_region(std::vector<Grasp> grasps, const Aabb& region);
 };
 
 using GraspDetectorFactory =

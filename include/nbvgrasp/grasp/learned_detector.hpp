@@ -36,6 +36,10 @@ struct LearnedDetectorOptions {
   void validate() const;
 };
 
+/// The options the `learned` detector of `config` runs with (friction, tilted approaches; the
+/// rest at their defaults): the registered factory and the grasp-data generator use the same.
+LearnedDetectorOptions learned_detector_options(const GraspConfig& config);
+
 /// Why a learned-detector candidate was dropped: only rejections that are certain from the map.
 enum class CertainRejection {
   kNone,
